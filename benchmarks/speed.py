@@ -1,0 +1,131 @@
+"""Speed of the env and the agent, as ratios measured side by side in one run.
+
+    python -m benchmarks.speed env [--quick] [--out DIR]
+    python -m benchmarks.speed agent [--quick] [--out DIR]
+    python -m benchmarks.speed all [--quick]
+
+``env``: epochs per second of RobotinoBox-v0, its real-time factor (simulated seconds per wall
+second), and the ratio to the bare physics of the same model: the same number of ``mj_step`` calls
+(``mj_step(nstep=...)`` per epoch, no sensors read) and the same through ``mujoco.rollout``, in the
+same process, interleaved in rounds so that machine noise hits all three alike; medians are reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from benchmarks.common import library_versions, write_json
+
+
+@dataclass
+class EnvSpeedArgs:
+    epochs: int = 2000
+    rounds: int = 5
+    timesteps: tuple[float, ...] = (0.002, 0.005)
+    seed: int = 0
+
+
+def _time_env(env, actions: np.ndarray) -> float:
+    t = time.perf_counter()
+    for a in actions:
+        env.step(int(a))
+    return time.perf_counter() - t
+
+
+def _time_bare_step(model, data, ctrl: np.ndarray, frame_skip: int) -> float:
+    t = time.perf_counter()
+    for c in ctrl:
+        data.ctrl[:] = c
+        mujoco.mj_step(model, data, nstep=frame_skip)
+    return time.perf_counter() - t
+
+
+def _time_bare_rollout(model, data, ctrl: np.ndarray, frame_skip: int) -> float:
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros((1, mujoco.mj_stateSize(model, spec)))
+    runner = rollout.Rollout(nthread=0)
+    control = np.zeros((1, frame_skip, model.nu))
+    t = time.perf_counter()
+    for c in ctrl:
+        mujoco.mj_getState(model, data, state[0], spec)
+        control[:] = c
+        runner.rollout([model], [data], state, control, nstep=frame_skip)
+    return time.perf_counter() - t
+
+
+def env_speed(args: EnvSpeedArgs) -> dict:
+    from robotino_env import RobotinoBoxEnv
+
+    rows = []
+    for timestep in args.timesteps:
+        env = RobotinoBoxEnv(timestep=timestep)
+        env.reset(seed=args.seed)
+        actions = np.random.default_rng(args.seed).integers(4, size=args.epochs)
+        ctrl = env._action_ctrl[actions]
+        bare = mujoco.MjData(env.model)
+        mujoco.mj_copyData(bare, env.model, env.data)
+        times = {"env": [], "mj_step": [], "rollout": []}
+        _time_env(env, actions[:50])  # warm up
+        for _ in range(args.rounds):
+            times["env"].append(_time_env(env, actions))
+            times["mj_step"].append(_time_bare_step(env.model, bare, ctrl, env.frame_skip))
+            times["rollout"].append(_time_bare_rollout(env.model, bare, ctrl, env.frame_skip))
+        med = {k: float(np.median(v)) for k, v in times.items()}
+        eps = args.epochs / med["env"]
+        rows.append(
+            {
+                "timestep": timestep,
+                "physics_steps_per_epoch": env.frame_skip,
+                "env_epochs_per_s": eps,
+                "real_time_factor": eps * env.dt,
+                "bare_mj_step_epochs_per_s": args.epochs / med["mj_step"],
+                "bare_rollout_epochs_per_s": args.epochs / med["rollout"],
+                "ratio_to_mj_step": med["mj_step"] / med["env"],
+                "ratio_to_rollout": med["rollout"] / med["env"],
+                "physics_steps_per_s_in_env": eps * env.frame_skip,
+            }
+        )
+        env.close()
+    return {"benchmark": "env_speed", "config": vars(args), "results": rows, "versions": library_versions()}
+
+
+def _print_env(result: dict) -> None:
+    print("RobotinoBox-v0 speed (one core, medians of interleaved rounds)")
+    print(f"{'timestep':>9} {'epochs/s':>9} {'RTF':>7} {'bare mj_step':>13} {'bare rollout':>13} {'ratio step':>11} {'ratio rollout':>14}")
+    for r in result["results"]:
+        print(
+            f"{r['timestep']:>9.3f} {r['env_epochs_per_s']:>9.1f} {r['real_time_factor']:>7.1f} "
+            f"{r['bare_mj_step_epochs_per_s']:>13.1f} {r['bare_rollout_epochs_per_s']:>13.1f} "
+            f"{r['ratio_to_mj_step']:>11.3f} {r['ratio_to_rollout']:>14.3f}"
+        )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("target", choices=["env", "agent", "all"])
+    parser.add_argument("--quick", action="store_true", help="a smoke run of a few seconds")
+    parser.add_argument("--out", type=Path, default=Path("results/speed"), help="folder for the JSON results")
+    args = parser.parse_args(argv)
+    if args.target in ("env", "all"):
+        env_args = EnvSpeedArgs(epochs=100, rounds=2) if args.quick else EnvSpeedArgs()
+        result = env_speed(env_args)
+        _print_env(result)
+        print("wrote", write_json(args.out / "env.json", result))
+    if args.target in ("agent", "all"):
+        from benchmarks import speed_agent
+
+        result = speed_agent.run(quick=args.quick)
+        speed_agent.print_result(result)
+        print("wrote", write_json(args.out / "agent.json", result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,448 @@
+"""RobotinoBox-v0: a Festo Robotino in a rectangular box (Maye & Engel's collision-avoidance task)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+from mujoco import rollout
+
+from robotino_env.assets_path import asset_path
+from robotino_env.sensors import ir_voltage, motor_current, utility_terms
+
+#: Channel names of the observation, in order (bumper, M1-M3, accel_x/y/z, IR1-IR9).
+CHANNEL_NAMES: tuple[str, ...] = (
+    ("bumper", "M1", "M2", "M3", "accel_x", "accel_y", "accel_z")
+    + tuple(f"IR{i}" for i in range(1, 10))
+)
+#: Action names, index = action.
+ACTION_NAMES: tuple[str, ...] = ("forward", "backward", "left", "right")
+#: Unit body-velocity directions of the four actions in the robot frame (x forward, y left).
+ACTION_DIRECTIONS = np.array([(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)])
+
+WHEEL_ANGLES_DEG = (60.0, 180.0, 300.0)  # API2, PLAYER
+WHEEL_RADIUS = 0.040  # m, API2
+WHEEL_DISTANCE = 0.132  # m from the centre, API2
+GEAR = 16.0  # API2
+ROBOT_RADIUS = 0.185  # m, bumper ring
+WALL_THICKNESS = 0.05
+WALL_HEIGHT = 0.25
+
+_OBS_LOW = np.array([0.0] + [0.0] * 3 + [-30.0] * 3 + [0.0] * 9, dtype=np.float32)
+_OBS_HIGH = np.array([1.0] + [2.0] * 3 + [30.0] * 3 + [3.5] * 9, dtype=np.float32)
+_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+def wheel_speeds(velocity_xy: np.ndarray, omega: float = 0.0) -> np.ndarray:
+    """Inverse kinematics of the three omniwheels (API2 ``project()``).
+
+    w_i = (d_i . v + R * omega) / r_w with d_i = (-sin a_i, cos a_i).
+
+    :param velocity_xy: body velocity (vx, vy) in m/s, robot frame.
+    :param omega: yaw rate in rad/s.
+    :return: wheel speeds in rad/s, shape (3,).
+    """
+    a = np.radians(WHEEL_ANGLES_DEG)
+    d = np.stack([-np.sin(a), np.cos(a)], axis=1)
+    return (d @ np.asarray(velocity_xy, dtype=np.float64) + WHEEL_DISTANCE * omega) / WHEEL_RADIUS
+
+
+class RobotinoBoxEnv(gym.Env, EzPickle):
+    r"""A Festo Robotino with three omniwheels in a rectangular wooden box.
+
+    ## Description
+    The simulated counterpart of the experiments of Maye & Engel, "Context-dependent dynamic
+    weighting of information from multiple sensory modalities": the robot moves forward, backward,
+    left or right for 0.5 s epochs and is rewarded with the paper's utility, which punishes
+    collisions, motor current, current increments and changes of acceleration. It has no action
+    that turns it: its orientation changes only when it pushes against a wall off its centre line,
+    through the contact physics of MuJoCo.
+
+    The MJCF model is ``assets/robotino/scene.xml`` (robot in ``robotino.xml``); its README gives the
+    sources and the measured drive figures. Each omniwheel is a sphere on a ball joint, driven by a
+    velocity servo about the hull-fixed axle (site transmission), so the free rotation about the
+    drive direction plays the passive rollers.
+
+    ## Action Space
+    ``Discrete(4)``: a body-velocity set-point of ``speed`` (0.15 m/s) held for the whole epoch.
+
+    | Num | Action   | Direction (robot frame) |
+    |-----|----------|-------------------------|
+    | 0   | forward  | +x                      |
+    | 1   | backward | -x                      |
+    | 2   | left     | +y                      |
+    | 3   | right    | -y                      |
+
+    ## Observation Space
+    ``Box(16,)`` of float32, one value per channel per epoch, from 10 Hz samples inside the epoch
+    (each sample the mean over its 100 ms of physics steps). Names in ``channel_names``.
+
+    | Idx  | Name              | Unit   | Range       | Per-epoch value                      | MJCF sensor |
+    |------|-------------------|--------|-------------|--------------------------------------|-------------|
+    | 0    | bumper            | 0/1    | [0, 1]      | pressed at the last 10 Hz sample     | touch ``bumper`` |
+    | 1-3  | M1, M2, M3        | A      | [0, 2]      | mean motor current                   | actuatorfrc ``M{i}_torque`` |
+    | 4-6  | accel_x/y/z       | m/s^2  | [-30, 30]   | mean, body frame, gravity in z       | accelerometer ``accel`` |
+    | 7-15 | IR1 ... IR9       | V      | [0, 3.5]    | mean Sharp IR voltage                | rangefinder ``IR{i}`` |
+
+    IR1 points straight ahead, then every 40 degrees counter-clockwise (IR3 at 80 deg left, IR7 at
+    240 deg, i.e. 120 deg right). Motor current: ``I = I0 + |tau| / (16 k_t)`` with tau the wheel
+    torque. IR: the API2 voltage table between 4 and 41 cm, 3.03 V at 3 cm and below (WEBOTS),
+    0.3 V beyond 41 cm. Noise (``sensor_noise=True``) is Gaussian per 10 Hz sample.
+
+    ## Rewards
+    The paper's utility (Methods A), u in [-3.8, 0]:
+    ``u = -bumper - sum_m 0.2 motor_avg - sum_m 0.2 motor_inc - 0.2 max_xyz |d_accel|``;
+    ``motor_inc`` is each motor's largest rise between consecutive 10 Hz samples (the first compared
+    with the last of the previous epoch), ``d_accel`` each axis's largest change, both clipped to
+    [0, 2]. ``info["utility_terms"]`` holds the four weighted terms, which sum to the reward.
+
+    ## Starting State
+    ``reset(options={"pose": (x, y, yaw)})`` places the robot (m, m, rad; the box centre is the
+    origin, x along the long side); without a pose, a uniformly random pose with the bumper at least
+    ``start_clearance`` from every wall, drawn from ``self.np_random``.
+
+    ## Episode End
+    Never terminates; registered with ``max_episode_steps=9600`` (the paper's 80 minutes).
+
+    ## Arguments
+    - ``arena_size=(1.5, 0.9)``: interior length (x) and width (y) in m. **Choice**: the paper gives no
+      size; both end walls must be within IR range (0.41 m) across the short side.
+    - ``speed=0.15``: set-point in m/s (AUTHORS: 150 mm/s).
+    - ``epoch_duration=0.5``, ``sample_rate=10.0``: seconds per epoch, samples per second.
+    - ``timestep=0.005``: physics step in s. The spec default is 2 ms "(5 ms if measured stable)"; at
+      5 ms the drive, wall-push and 10,000-epoch checks give the same figures as at 2 ms (model
+      README) at 2.4 times the speed, so 5 ms is the default; 0.002 stays available.
+    - ``sensor_noise=True``; ``ir_noise=0.10`` (relative sigma, WEBOTS), ``current_noise=0.02`` A,
+      ``accel_noise=0.05`` m/s^2 (**choice**).
+    - ``current_offset=0.25`` A and ``torque_constant=0.05`` N m/A (**choice**: free driving reads about
+      0.25-0.3 A, a stall about 1.25 A; the AUTHORS' current levels sit at 0.33 and 0.67 A).
+    - ``bumper_threshold=1.0`` N: mean contact force over a 100 ms sample that closes the switch
+      (**choice**).
+    - ``start_clearance=0.05`` m (**choice**), ``render_mode`` ("human", "rgb_array"), ``width``, ``height``,
+      ``xml_file`` (another scene with the same names).
+
+    ## Version History
+    - v0: first release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self,
+        arena_size: Sequence[float] = (1.5, 0.9),
+        speed: float = 0.15,
+        epoch_duration: float = 0.5,
+        sample_rate: float = 10.0,
+        timestep: float = 0.005,
+        sensor_noise: bool = True,
+        ir_noise: float = 0.10,
+        current_noise: float = 0.02,
+        accel_noise: float = 0.05,
+        current_offset: float = 0.25,
+        torque_constant: float = 0.05,
+        bumper_threshold: float = 1.0,
+        start_clearance: float = 0.05,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        xml_file: str | Path | None = None,
+    ) -> None:
+        EzPickle.__init__(
+            self, arena_size, speed, epoch_duration, sample_rate, timestep, sensor_noise, ir_noise,
+            current_noise, accel_noise, current_offset, torque_constant, bumper_threshold,
+            start_clearance, render_mode, width, height, xml_file,
+        )  # fmt: skip
+        length, width_y = self._check_arena(arena_size)
+        for name, value in (
+            ("speed", speed), ("epoch_duration", epoch_duration), ("sample_rate", sample_rate),
+            ("timestep", timestep), ("torque_constant", torque_constant),
+        ):  # fmt: skip
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        for name, value in (
+            ("ir_noise", ir_noise), ("current_noise", current_noise), ("accel_noise", accel_noise),
+            ("current_offset", current_offset), ("bumper_threshold", bumper_threshold),
+            ("start_clearance", start_clearance),
+        ):  # fmt: skip
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        n_samples = epoch_duration * sample_rate
+        n_sub = 1.0 / (sample_rate * timestep)
+        if abs(n_samples - round(n_samples)) > 1e-9 or round(n_samples) < 1:
+            raise ValueError(
+                f"epoch_duration * sample_rate must be a whole number of samples, got {n_samples:g}"
+            )
+        if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
+            raise ValueError(
+                f"1 / (sample_rate * timestep) must be a whole number of physics steps, got {n_sub:g}"
+            )
+        if length / 2 - ROBOT_RADIUS - start_clearance <= 0 or width_y / 2 - ROBOT_RADIUS - start_clearance <= 0:
+            raise ValueError(
+                f"arena_size {tuple(arena_size)} leaves no room for the robot (diameter "
+                f"{2 * ROBOT_RADIUS} m) with start_clearance {start_clearance} m"
+            )
+
+        self.arena_size = (length, width_y)
+        self.speed = float(speed)
+        self.sensor_noise = bool(sensor_noise)
+        self.ir_noise = float(ir_noise)
+        self.current_noise = float(current_noise)
+        self.accel_noise = float(accel_noise)
+        self.current_offset = float(current_offset)
+        self.torque_constant = float(torque_constant)
+        self.bumper_threshold = float(bumper_threshold)
+        self.start_clearance = float(start_clearance)
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self.n_samples = int(round(n_samples))
+        self.n_substeps = int(round(n_sub))  # physics steps per 10 Hz sample
+        self.frame_skip = self.n_samples * self.n_substeps  # physics steps per epoch
+
+        self.xml_file = str(xml_file) if xml_file is not None else str(asset_path("robotino", "scene.xml"))
+        self.model = self._build_model(self.xml_file, length, width_y)
+        self.model.opt.timestep = float(timestep)
+        self.data = mujoco.MjData(self.model)
+        self.channel_names = CHANNEL_NAMES
+        self.action_names = ACTION_NAMES
+
+        self.action_space = spaces.Discrete(4)
+        self.observation_space = spaces.Box(_OBS_LOW, _OBS_HIGH, dtype=np.float32)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+
+        # Wheel-speed set-points of the four actions, and the open-loop control of one epoch.
+        self._action_ctrl = np.stack([wheel_speeds(self.speed * d) for d in ACTION_DIRECTIONS])
+        self._control = np.zeros((1, self.frame_skip, self.model.nu))
+        self._state = np.zeros(mujoco.mj_stateSize(self.model, _STATE_SPEC))
+        self._sensordata = np.zeros((1, self.frame_skip, self.model.nsensordata))
+        self._check_sensor_layout()
+        # 10 Hz samples in observation order; row 0 is the last sample of the previous epoch
+        self._samples = np.zeros((self.n_samples + 1, 16))
+        self._noise_sigma = np.array([self.current_noise] * 3 + [self.accel_noise] * 3)
+        self._rollout = rollout.Rollout(nthread=0)  # no thread pool: one env, one core
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
+        self._closed = False
+
+    # ------------------------------------------------------------------ set-up helpers
+    @staticmethod
+    def _check_arena(arena_size: Sequence[float]) -> tuple[float, float]:
+        try:
+            length, width_y = (float(v) for v in arena_size)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"arena_size must be a pair (length_x, width_y) of positive numbers in metres, got {arena_size!r}"
+            ) from None
+        if not (math.isfinite(length) and math.isfinite(width_y) and length > 0 and width_y > 0):
+            raise ValueError(
+                f"arena_size must be a pair (length_x, width_y) of positive numbers in metres, got {arena_size!r}"
+            )
+        return length, width_y
+
+    @staticmethod
+    def _build_model(xml_file: str, length: float, width_y: float) -> mujoco.MjModel:
+        """Compile the scene with the walls moved to the requested interior size."""
+        spec = mujoco.MjSpec.from_file(xml_file)
+        t, h = WALL_THICKNESS / 2, WALL_HEIGHT / 2
+        walls = {
+            "wall_px": ([length / 2 + t, 0, h], [t, width_y / 2 + 2 * t, h]),
+            "wall_nx": ([-length / 2 - t, 0, h], [t, width_y / 2 + 2 * t, h]),
+            "wall_py": ([0, width_y / 2 + t, h], [length / 2 + 2 * t, t, h]),
+            "wall_ny": ([0, -width_y / 2 - t, h], [length / 2 + 2 * t, t, h]),
+        }
+        for name, (pos, size) in walls.items():
+            geom = spec.geom(name)
+            geom.pos, geom.size = pos, size
+        floor = spec.geom("floor")
+        floor.size = [length / 2 + 0.5, width_y / 2 + 0.5, 0.05]
+        return spec.compile()
+
+    def _check_sensor_layout(self) -> None:
+        """The step reads sensordata by position: it must be in observation order."""
+        names = ["bumper", "M1_torque", "M2_torque", "M3_torque", "accel"] + [f"IR{i}" for i in range(1, 10)]
+        dims = [1, 1, 1, 1, 3] + [1] * 9
+        adr = 0
+        for name, dim in zip(names, dims):
+            sensor = self.model.sensor(name)
+            if int(sensor.adr[0]) != adr or int(sensor.dim[0]) != dim:
+                raise ValueError(
+                    f"{self.xml_file}: sensors must be declared in the order {names} "
+                    f"(sensor {name!r} found at sensordata[{int(sensor.adr[0])}], expected {adr})"
+                )
+            adr += dim
+        if self.model.nsensordata != 16:
+            raise ValueError(f"{self.xml_file}: expected 16 sensor values, the model has {self.model.nsensordata}")
+
+    @property
+    def dt(self) -> float:
+        """Seconds of simulated time per env step (one epoch)."""
+        return self.model.opt.timestep * self.frame_skip
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        pose = None if options is None else options.get("pose")
+        if pose is None:
+            x, y, yaw = self._random_pose()
+        else:
+            x, y, yaw = self._check_pose(pose)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:3] = (x, y, 0.0)
+        self.data.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        mujoco.mj_forward(self.model, self.data)
+        # Settle on the wheels for one 100 ms sample at rest; it is the "previous sample" of epoch 1.
+        self._control[:] = 0.0
+        self._samples[:] = 0.0
+        samples = self._simulate(self.n_substeps)
+        self._samples[-1] = samples[-1]  # the "previous sample" of the first epoch
+        return self._epoch_observation(samples), self._pose_info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = self._check_action(action)
+        self._control[:] = self._action_ctrl[a]
+        samples = self._simulate(self.frame_skip)
+        obs = self._epoch_observation(samples)
+        terms = utility_terms(obs[0], self._samples[:, 1:4], self._samples[:, 4:7])
+        reward = terms["bumper"] + terms["motor_avg"] + terms["motor_inc"] + terms["accel"]
+        info = self._pose_info()
+        info["utility_terms"] = terms
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), False, False, info
+
+    # ------------------------------------------------------------------ physics and sensors
+    def _simulate(self, nstep: int) -> np.ndarray:
+        """Advance ``nstep`` physics steps with the current control; fill the 10 Hz samples.
+
+        Rows 1.. of ``self._samples`` receive the new samples in observation order (bumper force
+        turned into the switch state, currents in A, accelerations, IR volts), noise included;
+        row 0 holds the last sample before them. Each sample is the mean over its 100 ms of physics
+        steps, the sensordata order of the MJCF being the observation order.
+        """
+        mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
+        self._rollout.rollout(
+            [self.model],
+            [self.data],
+            self._state[None],
+            self._control[:, :nstep],
+            initial_warmstart=self.data.qacc_warmstart[None].copy(),
+            state=None,  # only the sensors are needed
+            sensordata=self._sensordata[:, :nstep],
+            skip_checks=True,
+            nstep=nstep,
+        )  # leaves self.data in the final state, as nstep mj_step calls would
+        raw = self._sensordata[0, :nstep]
+        np.abs(raw[:, 1:4], out=raw[:, 1:4])  # |wheel torque|
+        raw[:, 7:16] = ir_voltage(raw[:, 7:16])
+        n = nstep // self.n_substeps
+        samples = self._samples
+        samples[0] = samples[-1]
+        new = samples[1 : n + 1]
+        np.mean(raw.reshape(n, self.n_substeps, 16), axis=1, out=new)
+        new[:, 1:4] = motor_current(new[:, 1:4], self.current_offset, self.torque_constant, GEAR)
+        if self.sensor_noise:
+            noise = self.np_random.standard_normal((n, 15))
+            new[:, 1:7] += noise[:, :6] * self._noise_sigma
+            new[:, 7:16] *= 1.0 + self.ir_noise * noise[:, 6:]
+        new[:, 0] = new[:, 0] > self.bumper_threshold
+        np.clip(new, _OBS_LOW, _OBS_HIGH, out=new)
+        return new
+
+    def _epoch_observation(self, samples: np.ndarray) -> np.ndarray:
+        obs = samples.mean(axis=0).astype(np.float32)
+        obs[0] = samples[-1, 0]  # bumper: the last sample, so leaving a wall is not punished
+        return obs
+
+    def _pose_info(self) -> dict[str, Any]:
+        q = self.data.qpos
+        return {
+            "x_position": float(q[0]),
+            "y_position": float(q[1]),
+            "yaw": float(2.0 * math.atan2(q[6], q[3])),
+        }
+
+    # ------------------------------------------------------------------ validation
+    def _check_action(self, action: Any) -> int:
+        raw = action
+        if isinstance(action, np.ndarray):
+            if action.size != 1:
+                raise ValueError(
+                    f"action must be a single integer in 0..3 (0 forward, 1 backward, 2 left, "
+                    f"3 right), got an array of shape {action.shape}"
+                )
+            action = action.reshape(()).item() if np.issubdtype(action.dtype, np.integer) else action.reshape(())
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+            raise TypeError(
+                f"action must be an integer in 0..3 (0 forward, 1 backward, 2 left, 3 right), "
+                f"got {raw!r} of type {type(raw).__name__}"
+            )
+        if not 0 <= int(action) < 4:
+            raise ValueError(
+                f"action must be an integer in 0..3 (0 forward, 1 backward, 2 left, 3 right), got {raw!r}"
+            )
+        return int(action)
+
+    def _free_half_extent(self) -> tuple[float, float]:
+        length, width_y = self.arena_size
+        return length / 2 - ROBOT_RADIUS, width_y / 2 - ROBOT_RADIUS
+
+    def _check_pose(self, pose: Any) -> tuple[float, float, float]:
+        try:
+            x, y, yaw = (float(v) for v in pose)
+        except (TypeError, ValueError):
+            raise ValueError(f'options["pose"] must be (x, y, yaw) in m, m, rad, got {pose!r}') from None
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            raise ValueError(f'options["pose"] must be finite, got {pose!r}')
+        hx, hy = self._free_half_extent()
+        if abs(x) > hx or abs(y) > hy:
+            length, width_y = self.arena_size
+            raise ValueError(
+                f'options["pose"] {tuple(pose)} puts the robot (radius {ROBOT_RADIUS} m) outside the box or '
+                f"into a wall: the box is {length} x {width_y} m centred at the origin, so |x| <= {hx:.3f} "
+                f"and |y| <= {hy:.3f} are allowed"
+            )
+        return x, y, yaw
+
+    def _random_pose(self) -> tuple[float, float, float]:
+        hx, hy = self._free_half_extent()
+        c = self.start_clearance
+        x, y = self.np_random.uniform((-hx + c, -hy + c), (hx - c, hy - c))
+        yaw = self.np_random.uniform(-math.pi, math.pi)
+        return float(x), float(y), float(yaw)
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn('render() called without a render_mode; pass render_mode="rgb_array" or "human"')
+            return None
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer.update_scene(self.data, camera="overview")
+            return self._renderer.render().copy()
+        if self._viewer is None:
+            from mujoco import viewer
+
+            self._viewer = viewer.launch_passive(self.model, self.data)
+        self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        self._closed = True

@@ -1,0 +1,208 @@
+"""RobotinoBox-v0 against the Gymnasium and SB3 contracts, and its handling of bad input."""
+
+import multiprocessing as mp
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import robotino_env
+from robotino_env import CHANNEL_NAMES, RobotinoBoxEnv
+
+
+@pytest.fixture
+def env():
+    e = RobotinoBoxEnv()
+    yield e
+    e.close()
+
+
+def test_gymnasium_check_env_no_warning(env):
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_sb3_check_env_no_warning():
+    from stable_baselines3.common.env_checker import check_env
+
+    env = gym.make("RobotinoBox-v0")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, warn=True)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_spaces_names_and_timing(env):
+    assert env.action_space == gym.spaces.Discrete(4)
+    assert env.observation_space.shape == (16,) and env.observation_space.dtype == np.float32
+    assert np.all(np.isfinite(env.observation_space.low)) and np.all(np.isfinite(env.observation_space.high))
+    assert env.channel_names == CHANNEL_NAMES
+    assert CHANNEL_NAMES[:7] == ("bumper", "M1", "M2", "M3", "accel_x", "accel_y", "accel_z")
+    assert CHANNEL_NAMES[7:] == tuple(f"IR{i}" for i in range(1, 10))
+    assert env.dt == 0.5
+    assert env.n_samples == 5  # 10 Hz inside a 0.5 s epoch
+    assert env.metadata["render_fps"] == 2
+
+
+def test_registered_with_time_limit():
+    spec = gym.spec("RobotinoBox-v0")
+    assert spec.max_episode_steps == 9600
+    import importlib
+
+    importlib.reload(robotino_env)  # registering again is a no-op, not an error
+    assert gym.spec("RobotinoBox-v0").max_episode_steps == 9600
+
+
+def _make_in_child(queue):
+    import gymnasium
+
+    env = gymnasium.make("robotino_env:RobotinoBox-v0")
+    obs, _ = env.reset(seed=3)
+    queue.put(obs.tolist())
+
+
+def test_make_with_module_prefix_in_spawned_process():
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_make_in_child, args=(queue,))
+    proc.start()
+    obs = queue.get(timeout=120)
+    proc.join(timeout=60)
+    assert proc.exitcode == 0
+    here, _ = RobotinoBoxEnv().reset(seed=3)
+    np.testing.assert_array_equal(np.array(obs, dtype=np.float32), here)
+
+
+def test_reward_is_the_sum_of_its_terms_and_info_has_pose(env):
+    obs, info = env.reset(seed=1)
+    assert set(info) >= {"x_position", "y_position", "yaw"}
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        obs, reward, terminated, truncated, info = env.step(int(rng.integers(4)))
+        terms = info["utility_terms"]
+        assert set(terms) == {"bumper", "motor_avg", "motor_inc", "accel"}
+        assert all(v <= 0.0 for v in terms.values())
+        assert reward == pytest.approx(sum(terms.values()), abs=1e-12)
+        assert -3.8 <= reward <= 0.0
+        assert terms["bumper"] == -float(obs[0])
+        assert not terminated and not truncated
+        assert set(info) >= {"x_position", "y_position", "yaw"}
+
+
+def _rollout(env, seed, n=200):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, *_ = env.step(int(rng.integers(4)))
+        out.append(np.append(obs, r))
+    return out
+
+
+def test_same_seed_same_200_epochs_different_seed_different_start():
+    a, b = RobotinoBoxEnv(), RobotinoBoxEnv()
+    ra, rb = _rollout(a, 7), _rollout(b, 7)
+    for x, y in zip(ra, rb):
+        np.testing.assert_array_equal(x, y)
+    s1 = a.reset(seed=1)[1]
+    s2 = a.reset(seed=2)[1]
+    assert (s1["x_position"], s1["y_position"], s1["yaw"]) != (s2["x_position"], s2["y_position"], s2["yaw"])
+
+
+def test_pickle_round_trip_and_close_twice():
+    env = RobotinoBoxEnv(arena_size=(1.2, 0.8), timestep=0.005)
+    env.reset(seed=5)
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.arena_size == (1.2, 0.8) and clone.model.opt.timestep == 0.005
+    np.testing.assert_array_equal(env.reset(seed=9)[0], clone.reset(seed=9)[0])
+    np.testing.assert_array_equal(env.step(0)[0], clone.step(0)[0])
+    env.close()
+    env.close()
+
+
+def test_pose_option_places_the_robot(env):
+    _, info = env.reset(seed=0, options={"pose": (0.2, -0.1, 1.0)})
+    assert info["x_position"] == pytest.approx(0.2, abs=1e-3)
+    assert info["y_position"] == pytest.approx(-0.1, abs=1e-3)
+    assert info["yaw"] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_random_start_poses_are_free(env):
+    hx, hy = 0.75 - 0.185, 0.45 - 0.185
+    for seed in range(50):
+        _, info = env.reset(seed=seed)
+        assert abs(info["x_position"]) < hx and abs(info["y_position"]) < hy
+
+
+@pytest.mark.parametrize(
+    "action, error, words",
+    [
+        (4, ValueError, "0..3"),
+        (-1, ValueError, "0..3"),
+        (1.0, TypeError, "integer"),
+        ("forward", TypeError, "integer"),
+        (True, TypeError, "integer"),
+        (np.array([0, 1]), ValueError, "single integer"),
+    ],
+)
+def test_bad_action_is_refused_and_changes_nothing(env, action, error, words):
+    env.reset(seed=0)
+    qpos = env.data.qpos.copy()
+    t = env.data.time
+    with pytest.raises(error, match=words):
+        env.step(action)
+    np.testing.assert_array_equal(env.data.qpos, qpos)
+    assert env.data.time == t
+
+
+def test_numpy_integer_actions_are_accepted(env):
+    env.reset(seed=0)
+    env.step(np.int64(2))
+    env.step(np.array(3))
+    env.step(np.array([1]))
+
+
+@pytest.mark.parametrize("arena", [(0, 0.9), (1.5, -1), (1.5,), "big", (0.3, 0.9)])
+def test_bad_arena(arena):
+    with pytest.raises(ValueError, match="arena_size"):
+        RobotinoBoxEnv(arena_size=arena)
+
+
+@pytest.mark.parametrize("pose", [(0.7, 0.0, 0.0), (0.0, 0.4, 0.0), (5, 5, 0), (0, 0), (0, float("nan"), 0)])
+def test_bad_pose_is_refused_and_changes_nothing(env, pose):
+    env.reset(seed=0)
+    qpos = env.data.qpos.copy()
+    with pytest.raises(ValueError, match="pose"):
+        env.reset(options={"pose": pose})
+    np.testing.assert_array_equal(env.data.qpos, qpos)
+
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"timestep": 0.003}, "whole number of physics steps"),
+        ({"timestep": -1}, "timestep"),
+        ({"speed": 0}, "speed"),
+        ({"ir_noise": -0.1}, "ir_noise"),
+        ({"render_mode": "ascii"}, "render_mode"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        RobotinoBoxEnv(**kwargs)
+
+
+def test_rgb_array_frame_is_not_blank():
+    env = RobotinoBoxEnv(render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    env.close()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 10  # a blank or single-colour frame has std 0
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 50

@@ -12,6 +12,10 @@ same process, interleaved in rounds so that machine noise hits all three alike; 
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core, as in the targets; before numpy loads
+
 import argparse
 import time
 from dataclasses import dataclass
@@ -122,9 +126,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.target in ("agent", "all"):
         from benchmarks import speed_agent
 
-        result = speed_agent.run(quick=args.quick)
-        speed_agent.print_result(result)
-        print("wrote", write_json(args.out / "agent.json", result))
+        speed_agent.main((["--quick"] if args.quick else []) + ["--out", str(args.out)])
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from gymnasium.utils import EzPickle
 from mujoco import rollout
 
 from robotino_env.assets_path import asset_path
-from robotino_env.sensors import ir_voltage, motor_current, utility_terms
+from robotino_env.sensors import G0, ir_voltage, motor_current, utility_terms
 
 #: Channel names of the observation, in order (bumper, M1-M3, accel_x/y/z, IR1-IR9).
 CHANNEL_NAMES: tuple[str, ...] = (
@@ -102,6 +102,15 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     with the last of the previous epoch), ``d_accel`` each axis's largest change, both clipped to
     [0, 2]. ``info["utility_terms"]`` holds the four weighted terms, which sum to the reward.
 
+    **Deviation, measured**: ``d_accel`` is in g (``utility_accel_unit="g"``), not in m/s^2 as
+    ENVIRONMENT.md chose. The paper's range [-2, 2] is the full scale of a +-2 g accelerometer; in
+    m/s^2 every reversal (about 3 m/s^2 inside 100 ms at the servos' torque limit) saturates the term,
+    a direction change then costs about -0.94 against -1.6 for an epoch on the wall, the best plan's
+    execution probability near a wall falls to about 0.4, and the eSMC does not learn to avoid the
+    walls. Measured with the correlation controller, seeds 0 and 1, epochs 2,400-3,600 of 3,600:
+    collision rate 0.136 / 0.146 in m/s^2 (a uniformly random policy: 0.148) against 0.068 / 0.073
+    in g (first 600 epochs: 0.170 / 0.147). ``utility_accel_unit="m/s^2"`` restores the spec's unit.
+
     ## Starting State
     ``reset(options={"pose": (x, y, yaw)})`` places the robot (m, m, rad; the box centre is the
     origin, x along the long side); without a pose, a uniformly random pose with the bumper at least
@@ -124,6 +133,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
       0.25-0.3 A, a stall about 1.25 A; the AUTHORS' current levels sit at 0.33 and 0.67 A).
     - ``bumper_threshold=1.0`` N: mean contact force over a 100 ms sample that closes the switch
       (**choice**).
+    - ``utility_accel_unit="g"``: the unit of ``d_accel`` in the utility, "g" or "m/s^2" (see Rewards).
     - ``start_clearance=0.05`` m (**choice**), ``render_mode`` ("human", "rgb_array"), ``width``, ``height``,
       ``xml_file`` (another scene with the same names).
 
@@ -148,6 +158,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         torque_constant: float = 0.05,
         bumper_threshold: float = 1.0,
         start_clearance: float = 0.05,
+        utility_accel_unit: str = "g",
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -156,8 +167,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         EzPickle.__init__(
             self, arena_size, speed, epoch_duration, sample_rate, timestep, sensor_noise, ir_noise,
             current_noise, accel_noise, current_offset, torque_constant, bumper_threshold,
-            start_clearance, render_mode, width, height, xml_file,
+            start_clearance, utility_accel_unit, render_mode, width, height, xml_file,
         )  # fmt: skip
+        if utility_accel_unit not in ("g", "m/s^2"):
+            raise ValueError(f'utility_accel_unit must be "g" or "m/s^2", got {utility_accel_unit!r}')
         length, width_y = self._check_arena(arena_size)
         for name, value in (
             ("speed", speed), ("epoch_duration", epoch_duration), ("sample_rate", sample_rate),
@@ -202,6 +215,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self.torque_constant = float(torque_constant)
         self.bumper_threshold = float(bumper_threshold)
         self.start_clearance = float(start_clearance)
+        self.utility_accel_unit = utility_accel_unit
+        self._accel_unit = G0 if utility_accel_unit == "g" else 1.0
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         self.n_samples = int(round(n_samples))
@@ -313,7 +328,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self._control[:] = self._action_ctrl[a]
         samples = self._simulate(self.frame_skip)
         obs = self._epoch_observation(samples)
-        terms = utility_terms(obs[0], self._samples[:, 1:4], self._samples[:, 4:7])
+        terms = utility_terms(obs[0], self._samples[:, 1:4], self._samples[:, 4:7], self._accel_unit)
         reward = terms["bumper"] + terms["motor_avg"] + terms["motor_inc"] + terms["accel"]
         info = self._pose_info()
         info["utility_terms"] = terms

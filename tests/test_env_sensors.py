@@ -32,7 +32,7 @@ def test_utility_hand_worked():
             [3.5, -0.2, 9.9],  # 3.0 -> clipped to 2
         ]
     )
-    t = utility_terms(1.0, currents, accels)
+    t = utility_terms(1.0, currents, accels, accel_unit=1.0)  # d_accel in m/s^2
     # motor_avg: means (0.8, 0.366.., 0.166..) sum 1.3333 -> -0.2 * 1.3333 = -0.26667
     assert t["motor_avg"] == pytest.approx(-0.2 * (0.8 + 1.1 / 3 + 0.5 / 3))
     # motor_inc: largest rises (0.4, 0.1, 0.0) -> -0.2 * 0.5 = -0.1
@@ -40,6 +40,11 @@ def test_utility_hand_worked():
     # accel: max over axes of the largest |change|, clipped at 2 -> -0.2 * 2 = -0.4
     assert t["accel"] == pytest.approx(-0.4)
     assert t["bumper"] == -1.0
+    # in g (the default): the largest change 3.0 m/s^2 = 0.30591 g -> -0.2 * 0.30591 = -0.061182
+    assert utility_terms(1.0, currents, accels)["accel"] == pytest.approx(-0.2 * 3.0 / 9.80665)
+    # 25 m/s^2 = 2.549 g is clipped to 2 in either unit
+    jolt = np.array([[0.0, 0.0, 9.8], [25.0, 0.0, 9.8]])
+    assert utility_terms(0.0, currents[:2], jolt)["accel"] == pytest.approx(-0.4)
     # a motor whose current only falls adds no increment; resting gives u = -motor_avg only
     rest = utility_terms(0.0, np.full((6, 3), 0.25), np.tile([0.0, 0.0, 9.81], (6, 1)))
     assert rest == pytest.approx({"bumper": 0.0, "motor_avg": -0.15, "motor_inc": 0.0, "accel": 0.0})

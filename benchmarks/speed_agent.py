@@ -1,0 +1,221 @@
+"""Speed of the eSMC agent: time per step (act + observe) at 1e3 .. 1e6 stored eSMCs, against the env's step.
+
+    python -m benchmarks.speed_agent [--quick] [--out DIR]
+
+The memory is filled synthetically, by writing records straight into the memory arrays: a template of
+real steps (the correlation agent's own first learning steps in RobotinoBox-v0, so sequences and
+observations have the distribution of a run) is resampled in random segments of 20-100 steps, with
+Gaussian noise of 1 % of each channel's range on the observations, into one long episode of
+size / (H + 1) steps (each step stores one eSMC per history length h = 0..H). The correlation windows
+are then fed the last 50 * W steps. The timed loop continues in the real env: per step, the agent's
+``act`` + ``observe`` (decide + update) and, separately, ``env.step``; medians and 95th percentiles.
+Without ``robotino_env`` a stand-in env (16 channels of a random walk in a box, numpy only) is used and
+the output says so; its step time is then no reference.
+
+For stable timings set ``OPENBLAS_NUM_THREADS=1`` before numpy is imported (a threaded BLAS fights the
+env for cores on a small machine); the script records the setting.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from esmc_agent import ESMCAgent
+from esmc_agent.memory import sequence_code
+
+
+@dataclass
+class AgentSpeedArgs:
+    sizes: tuple[int, ...] = (1_000, 10_000, 40_000, 100_000, 1_000_000)  # stored eSMCs (all h)
+    reps: int = 400  # timed steps per size
+    warmup: int = 20
+    template_steps: int = 2000
+    metric: str = "correlation"
+    seed: int = 0
+
+
+class StandInEnv(gym.Env):
+    """16 channels, 4 movements: a point in a 1.5 x 0.9 box, bumper, 3 currents, 3 accelerations, 9
+    distances; only for machines without ``robotino_env`` (its step time is not the env's)."""
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Box(0.0, 4.0, (16,), np.float32)
+        self.action_space = spaces.Discrete(4)
+        self.dirs = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]], float) * 0.075
+        self.angles = np.deg2rad(np.arange(9) * 40.0)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.p = self.np_random.uniform([0.2, 0.2], [1.3, 0.7])
+        return self._obs(False), {}
+
+    def _obs(self, bump):
+        d = np.minimum.reduce([(1.5 - self.p[0]) / np.maximum(np.cos(self.angles), 1e-9) % 9,
+                               (0.9 - self.p[1]) / np.maximum(np.sin(self.angles), 1e-9) % 9])
+        ir = np.clip(0.176 / (np.clip(d, 0.04, 0.41) + 0.0241) - 0.122, 0.3, 3.0)
+        noise = self.np_random.normal(0, 0.02, 16)
+        o = np.r_[float(bump), 0.3 + 0.5 * bump, 0.3, 0.3 + 0.5 * bump, 0.0, 0.0, 2.0, ir] + noise
+        o[0] = float(bump)
+        return np.clip(o, 0, 4).astype(np.float32)
+
+    def step(self, action):
+        q = self.p + self.dirs[int(action)]
+        bump = not (0.185 <= q[0] <= 1.315 and 0.185 <= q[1] <= 0.715)
+        self.p = np.clip(q, [0.185, 0.185], [1.315, 0.715])
+        return self._obs(bump), -float(bump) - 0.3, False, False, {}
+
+
+def make_env() -> tuple[gym.Env, str]:
+    try:
+        import robotino_env  # noqa: F401
+
+        return gym.make("RobotinoBox-v0"), "RobotinoBox-v0"
+    except ImportError:
+        return StandInEnv(), "stand-in (robotino_env not importable)"
+
+
+def template(env: gym.Env, args: AgentSpeedArgs) -> dict[str, np.ndarray]:
+    """Real steps of a learning agent: movements, observations, utilities."""
+    agent = ESMCAgent(env, metric=args.metric, seed=args.seed).learn(args.template_steps)
+    log = agent.log.as_arrays()
+    return {"m": log["action"] - int(env.action_space.start), "o": log["obs"], "u": log["utility"]}
+
+
+def synthetic(tpl: dict[str, np.ndarray], n_steps: int, env: gym.Env, rng: np.random.Generator) -> dict:
+    """Resample the template in random segments, with 1 % noise on the observations."""
+    idx = []
+    while len(idx) < n_steps:
+        length = min(int(rng.integers(20, 101)), len(tpl["m"]) // 2)
+        start = int(rng.integers(0, len(tpl["m"]) - length))
+        idx.extend(range(start, start + length))
+    idx = np.array(idx[:n_steps])
+    low, high = env.observation_space.low, env.observation_space.high
+    o = tpl["o"][idx] + rng.normal(0, 0.01, (n_steps, low.size)) * (high - low)
+    o = np.clip(o, low, high).astype(np.float32)
+    o[:, 0] = tpl["o"][idx, 0]  # keep the bumper binary
+    return {"m": tpl["m"][idx], "o": o, "u": tpl["u"][idx]}
+
+
+def fill(agent: ESMCAgent, data: dict) -> None:
+    """Write one episode of steps straight into the agent's memory arrays (completed records only)."""
+    mem, H, S, A = agent.memory, agent.config.history, agent.memory.S, agent.n_moves
+    m, o, u = data["m"], data["o"], data["u"]
+    n = len(m) - 2  # the last two steps complete the others
+    t = np.arange(n)
+    ctx = np.zeros((n, H + 1, S), np.float32)
+    codes = np.full((H + 1, n), -1, np.int64)
+    code = np.zeros(n, np.int64)
+    for h in range(H + 1):
+        ok = t >= h
+        ctx[ok, h] = o[t[ok] - h]
+        code[ok] = code[ok] + (m[t[ok] - h] + 1) * (A + 1) ** h
+        codes[h, ok] = code[ok]
+    where = np.zeros((n, 2), np.int64)  # (block, column) of each step
+    for a in range(A):
+        sel = np.flatnonzero(m[:n] == a)
+        b = mem.blocks[a]
+        k = sel.size
+        b.X = np.zeros(((H + 2) * S, max(16, 2 * k)), np.float32)
+        b.X[:S, :k] = o[sel + 1].T
+        b.X[S:, :k] = ctx[sel].reshape(k, -1).T
+        b.codes = np.full((H + 1, b.X.shape[1]), -1, np.int64)
+        b.codes[:, :k] = codes[:, sel]
+        for name, values, fill_value in (("m1", m[sel + 1], -1), ("m2", m[sel + 2], -1), ("u1", u[sel + 1], 0),
+                                         ("u2", u[sel + 2], 0), ("u0", u[sel], 0), ("t", sel, 0)):
+            arr = np.full(b.X.shape[1], fill_value, getattr(b, name).dtype)
+            arr[:k] = values
+            setattr(b, name, arr)
+        b.n = k
+        where[sel] = np.c_[np.full(k, a), np.arange(k)]
+    mem.sizes[:] = [np.count_nonzero(t >= h) for h in range(H + 1)]
+    mem.u_sum, mem.u_count = float(u[:n].sum()), n
+    agent._scaler.update(o.min(0).astype(np.float64))
+    agent._scaler.update(o.max(0).astype(np.float64))
+    for i in range(max(0, n - 50 * agent.config.window), n):  # the correlation windows of the last steps
+        seq = [int(m[i - j]) for j in range(min(i, H) + 1)]
+        agent._windows.update([sequence_code(seq[: h + 1], A) for h in range(len(seq))],
+                              mem.blocks[where[i, 0]], int(where[i, 1]))
+    agent.num_timesteps = n
+
+
+def time_steps(agent: ESMCAgent, env: gym.Env, args: AgentSpeedArgs) -> tuple[np.ndarray, np.ndarray]:
+    obs, _ = env.reset(seed=args.seed + 1)
+    agent.reset_context()
+    t_agent, t_env = [], []
+    for i in range(args.warmup + args.reps):
+        t0 = time.perf_counter()
+        a = agent.act(obs)
+        t1 = time.perf_counter()
+        obs, r, term, trunc, info = env.step(a)
+        t2 = time.perf_counter()
+        agent.observe(obs, r, term, trunc, info)
+        t3 = time.perf_counter()
+        if term or trunc:
+            obs, _ = env.reset()
+        if i >= args.warmup:
+            t_agent.append(t1 - t0 + t3 - t2)
+            t_env.append(t2 - t1)
+    return np.array(t_agent), np.array(t_env)
+
+
+def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
+    """Measure; ``quick`` stops at 1e5 stored eSMCs with fewer repetitions.
+
+    :return: a dict with one row per size (times in ms) and the env used.
+    """
+    args = args or AgentSpeedArgs()
+    if quick:
+        args = AgentSpeedArgs(**{**asdict(args), "sizes": tuple(s for s in args.sizes if s <= 100_000),
+                                 "reps": 150, "template_steps": 800})
+    env, env_name = make_env()
+    rng = np.random.default_rng(args.seed)
+    tpl = template(env, args)
+    rows = []
+    for size in args.sizes:
+        agent = ESMCAgent(env, metric=args.metric, seed=args.seed)
+        fill(agent, synthetic(tpl, size // (agent.config.history + 1) + 2, env, rng))
+        stored = int(agent.memory.total)
+        ta, te = time_steps(agent, env, args)
+        rows.append({"stored_esmcs": stored, "agent_median_ms": 1e3 * float(np.median(ta)),
+                     "agent_p95_ms": 1e3 * float(np.percentile(ta, 95)),
+                     "env_median_ms": 1e3 * float(np.median(te)), "env_p95_ms": 1e3 * float(np.percentile(te, 95)),
+                     "agent_over_env_median": float(np.median(ta) / np.median(te)),
+                     "largest_block": int(max(b.n for b in agent.memory.blocks))})
+        del agent
+    return {"benchmark": "agent_speed", "env": env_name, "metric": args.metric, "args": asdict(args),
+            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "rows": rows}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions, up to 1e5 stored eSMCs")
+    parser.add_argument("--out", default="results/speed", help="folder for agent_speed.json")
+    ns = parser.parse_args(argv)
+    result = run(quick=ns.quick)
+    try:
+        from benchmarks.common import library_versions, write_json
+
+        result["versions"] = library_versions()
+        path = write_json(Path(ns.out) / "agent_speed.json", result)
+    except ImportError:
+        path = None
+    print(f"agent step (act + observe) against the env step, {result['env']}, metric {result['metric']}:")
+    print(f"{'stored eSMCs':>13} {'agent median':>13} {'agent p95':>10} {'env median':>11} {'agent/env':>10}")
+    for r in result["rows"]:
+        print(f"{r['stored_esmcs']:>13,} {r['agent_median_ms']:>10.3f} ms {r['agent_p95_ms']:>7.3f} ms "
+              f"{r['env_median_ms']:>8.3f} ms {r['agent_over_env_median']:>10.1%}")
+    if path:
+        print(f"written: {path}")
+    return result
+
+
+if __name__ == "__main__":
+    main()

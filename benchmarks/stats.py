@@ -1,0 +1,132 @@
+"""Aggregate statistics over seeds, as ``rliable`` computes them (Agarwal et al., NeurIPS 2021).
+
+- :func:`iqm`: the interquartile mean, the mean of the middle 50 % of the scores
+  (``scipy.stats.trim_mean(x, 0.25)``; rliable's ``aggregate_iqm``).
+- :func:`stratified_bootstrap`: resample runs with replacement *within each task* (rliable's
+  ``StratifiedBootstrap``; one task here, so it is the plain bootstrap over seeds), and
+  :func:`interval_estimate`: the statistic with its percentile confidence interval (rliable's
+  ``get_interval_estimates(..., method="percentile")``).
+- :func:`curve_interval`: the same per point of a learning curve, resampling whole runs.
+- :func:`trailing_mean` and :func:`steps_to_threshold`: the trailing-window values of binned curves.
+
+numpy/scipy only; ``rliable`` itself pulls arch, statsmodels, pandas and seaborn.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.stats import trim_mean
+
+__all__ = ["iqm", "stratified_bootstrap", "interval_estimate", "curve_interval", "trailing_mean",
+           "steps_to_threshold"]
+
+
+def iqm(scores: np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """Interquartile mean: the mean after cutting 25 % of the scores at each end.
+
+    :param scores: scores, e.g. (runs, tasks); ``axis=None`` pools them all, as rliable does.
+    :param axis: the axis to aggregate over.
+    :return: the IQM (a float for ``axis=None``). With fewer than 4 scores nothing is cut (the mean).
+    """
+    out = trim_mean(np.asarray(scores, dtype=np.float64), 0.25, axis=axis)
+    return float(out) if axis is None else out
+
+
+def _as_runs_by_tasks(scores: np.ndarray) -> np.ndarray:
+    x = np.asarray(scores, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2 or x.shape[0] < 1:
+        raise ValueError(f"scores must be (runs,) or (runs, tasks) with at least one run, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("scores must be finite (a run without a value has to be left out or counted at a bound)")
+    return x
+
+
+def stratified_bootstrap(scores: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray] | None = None,
+                         reps: int = 10_000, seed: int = 0) -> np.ndarray:
+    """Bootstrap distribution of a statistic, resampling runs with replacement within each task.
+
+    :param scores: (runs, tasks) or (runs,) for a single task.
+    :param statistic: maps a batch of resampled score matrices, shape (reps, runs, tasks), to (reps,);
+        default: the IQM of all scores of each resample.
+    :param reps: bootstrap replications.
+    :param seed: seed of the resampling (the result is reproducible).
+    :return: the statistic of each resample, shape (reps,).
+    """
+    x = _as_runs_by_tasks(scores)
+    n, m = x.shape
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, n, size=(reps, n, m))  # run index per (replicate, slot, task)
+    resampled = x[idx, np.arange(m)[None, None, :]]  # stays inside each task's column
+    if statistic is None:
+        return trim_mean(resampled.reshape(reps, n * m), 0.25, axis=1)
+    return np.asarray(statistic(resampled), dtype=np.float64)
+
+
+def interval_estimate(scores: np.ndarray, reps: int = 10_000, confidence: float = 0.95,
+                      seed: int = 0) -> tuple[float, float, float]:
+    """IQM of the scores with its stratified-bootstrap percentile interval.
+
+    :param scores: (runs,) or (runs, tasks).
+    :param reps: bootstrap replications. :param confidence: interval coverage.
+    :param seed: resampling seed.
+    :return: (iqm, low, high).
+    """
+    x = _as_runs_by_tasks(scores)
+    dist = stratified_bootstrap(x, reps=reps, seed=seed)
+    alpha = 100.0 * (1.0 - confidence) / 2.0
+    low, high = np.percentile(dist, [alpha, 100.0 - alpha])
+    return iqm(x), float(low), float(high)
+
+
+def curve_interval(curves: np.ndarray, reps: int = 2_000, confidence: float = 0.95,
+                   seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """IQM over runs at every point of a learning curve, with a bootstrap band (whole runs resampled).
+
+    :param curves: (runs, points).
+    :return: (iqm, low, high), each of shape (points,).
+    """
+    x = np.asarray(curves, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"curves must be (runs, points), got shape {x.shape}")
+    n = x.shape[0]
+    idx = np.random.default_rng(seed).integers(0, n, size=(reps, n))
+    dist = trim_mean(x[idx], 0.25, axis=1)  # (reps, points)
+    alpha = 100.0 * (1.0 - confidence) / 2.0
+    low, high = np.percentile(dist, [alpha, 100.0 - alpha], axis=0)
+    return trim_mean(x, 0.25, axis=0), low, high
+
+
+def trailing_mean(bins: np.ndarray, window_bins: int) -> np.ndarray:
+    """Mean over the last ``window_bins`` bins at every bin (fewer at the start, where there are fewer).
+
+    :param bins: per-bin means of equal-sized bins, shape (..., n_bins).
+    :return: same shape; entry j is the mean of bins max(0, j - window_bins + 1) .. j.
+    """
+    b = np.asarray(bins, dtype=np.float64)
+    c = np.cumsum(b, axis=-1)
+    shifted = np.zeros_like(c)
+    shifted[..., window_bins:] = c[..., :-window_bins]
+    count = np.minimum(np.arange(1, b.shape[-1] + 1), window_bins)
+    return (c - shifted) / count
+
+
+def steps_to_threshold(bin_ends: np.ndarray, bins: np.ndarray, window_bins: int, threshold: float,
+                       budget: int) -> tuple[int, bool]:
+    """First step at which the trailing-window mean of a binned curve is at or below a threshold.
+
+    Only full windows count (from the ``window_bins``-th bin on), so a lucky start does not count.
+
+    :param bin_ends: the env step at the end of each bin. :param bins: the per-bin means.
+    :param window_bins: window length in bins. :param threshold: the level to reach.
+    :param budget: the value for a run that never reaches it.
+    :return: (step, reached).
+    """
+    means = trailing_mean(bins, window_bins)
+    ok = np.flatnonzero(means[window_bins - 1 :] <= threshold + 1e-12)  # cumsum rounding
+    if ok.size == 0:
+        return int(budget), False
+    return int(np.asarray(bin_ends)[window_bins - 1 + ok[0]]), True

@@ -1,0 +1,15 @@
+"""esmc_agent: the eSMC controller of Maye & Engel, for any Gymnasium env with Discrete actions and Box observations.
+
+Modules, one idea each: :mod:`~esmc_agent.features` (scaling to [0, 1]), :mod:`~esmc_agent.memory`
+(the stored eSMCs), :mod:`~esmc_agent.correlations` (sliding sensor-utility correlations),
+:mod:`~esmc_agent.matching` (the three metrics, k nearest), :mod:`~esmc_agent.planning` (forward
+chaining to T = 2), :mod:`~esmc_agent.acting` (the four branches), :mod:`~esmc_agent.agent` (the API).
+"""
+
+from .acting import BRANCHES
+from .agent import ESMCAgent, EvalState
+from .config import EXPLORATIONS, METRICS, ESMCConfig
+
+__version__ = "0.1.0"
+
+__all__ = ["BRANCHES", "EXPLORATIONS", "METRICS", "ESMCAgent", "ESMCConfig", "EvalState", "__version__"]

@@ -1,0 +1,371 @@
+"""The eSMC agent: features, memory, correlations, matching, planning and acting joined, with an SB3-shaped API."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import acting, persistence
+from .config import ESMCConfig
+from .context import Context
+from .correlations import CorrelationWindows
+from .features import FeatureScaler
+from .log import StepLog
+from .memory import Memory, sequence_code
+from .planning import Planner, Prediction
+
+
+class EvalState:
+    """``predict``'s own contexts, one per env of a batch (kept apart from the learning context)."""
+
+    def __init__(self) -> None:
+        self.contexts: list[Context] = []
+
+
+class ESMCAgent:
+    """The eSMC controller of Maye & Engel (Methods A-C), for any env with a ``Discrete`` action space
+    and a ``Box`` observation space; the reward is the utility (or ``utility_fn(reward, info)``).
+
+    The algorithm is ``spec/AGENT.md``. At each step the agent records the eSMCs of all history lengths
+    h = 0..H with u(t) and completes them one step later with m(t+1), o(t+1), u(t+1); it matches the
+    current context against the completed ones with the same movement sequence (k nearest per h), chains
+    the predictions to T = 2, and executes the best plan with probability clip(value / T + 1, 0, 1).
+
+    From the paper: k = 10, T = 2, W = 100, r = 1 for a sequence with fewer than 3 samples, the three
+    metrics, the execution probability, the momentum heuristic, features normalised per channel.
+    Choices of ``spec/AGENT.md`` (kept): H = 3; zero variance in a window gives r = 0; the longest context
+    wins per first movement; a branch without a step-2 match is a plan of length 1 worth u1 * T; the
+    chained context keeps its history length h; ties between nearest eSMCs go to the most recent.
+    Choices made here, beyond the spec:
+
+    - exploration (the draw rejects the best plan) takes its movement from the momentum heuristic, the
+      paper's reading ("no action plan ... during a random switch to the exploration of new actions");
+      ``exploration="random"``/``"other"`` are the alternatives. Measured in RobotinoBox-v0 (seeds 0-2,
+      3,600 epochs; collision rate in epochs 2,400-3,600 / mean utility): momentum 0.144 / -0.60,
+      random 0.122 / -0.67, other 0.141 / -0.76 (a uniformly random policy: 0.135-0.148 / -1.03).
+      Momentum stays the default: the paper's reading and the best utility, the quantity maximised;
+    - channels with an infinite bound (or |bound| >= 1e30) are scaled by the running min/max of the
+      observations seen while learning (``scaling`` says which); bounded channels by the Box bounds;
+    - observations are stored as float32 (exact matching compares float32 values);
+    - a step's record that is never completed (the last step of an episode) is kept but never matched;
+      the first step of an episode has no context: its movement is random;
+    - ``predict`` has no reward, so where the momentum heuristic needs u(t) it uses the mean u(t) of the
+      similar eSMCs of the longest history length, or the mean utility in memory without any;
+    - ``horizon`` is 1 or 2 (larger raises: not implemented);
+    - ``deterministic=True`` takes the mode: the best plan always, else the previous movement.
+
+    Per step, ``log`` records the action, reward, utility, branch (:data:`~esmc_agent.BRANCHES`), the
+    number of similar eSMCs summed over h and their largest distance, the best plan's value and execution
+    probability, the observation, and the env's numeric info terms (``agent.log.as_arrays()``).
+
+    :param env: a Gymnasium env (``Discrete`` actions, ``Box`` observations); ``env.unwrapped`` may name
+        its channels (``channel_names``) and movements (``action_names``).
+    :param metric: ``"correlation"``, ``"euclidean"`` or ``"exact"``.
+    :param history: H, the largest history length (contexts of 1 .. H + 1 steps).
+    :param k: similar eSMCs used per history length.
+    :param horizon: T, 1 or 2.
+    :param window: W, repetitions per correlation window.
+    :param exploration: the movement after the draw rejects the best plan: ``"momentum"``, ``"random"``
+        or ``"other"`` (see :class:`ESMCConfig`).
+    :param seed: seed of the agent's generators and of the env's first reset in :meth:`learn`.
+    :param utility_fn: ``utility_fn(reward, info) -> float``; default: the reward is the utility. Code is
+        not saved: pass it again to :meth:`load`.
+    :param config: all hyperparameters at once (then leave the keyword ones at their defaults).
+    """
+
+    def __init__(self, env: gym.Env, metric: str = "correlation", history: int = 3, k: int = 10,
+                 horizon: int = 2, window: int = 100, exploration: str = "momentum", seed: int | None = None,
+                 utility_fn: Callable[[float, dict], float] | None = None,
+                 config: ESMCConfig | None = None) -> None:
+        given = dict(metric=metric, history=history, k=k, horizon=horizon, window=window,
+                     exploration=exploration, seed=seed)
+        if config is None:
+            config = ESMCConfig(**given)
+        elif given != ESMCConfig().to_dict():
+            raise TypeError("pass the hyperparameters either as config=ESMCConfig(...) or as keywords, not both")
+        self._setup(config, env.observation_space, env.action_space, _names(env, "channel_names"),
+                    _names(env, "action_names"))
+        self.env: gym.Env | None = env
+        self.utility_fn = utility_fn
+
+    def _setup(self, config: ESMCConfig, obs_space: gym.Space, action_space: gym.Space,
+               channel_names: Sequence[str] | None, action_names: Sequence[str] | None) -> None:
+        if not isinstance(action_space, spaces.Discrete):
+            raise TypeError(f"the action space must be gymnasium.spaces.Discrete, got {action_space!r}")
+        if not isinstance(obs_space, spaces.Box):
+            raise TypeError(f"the observation space must be gymnasium.spaces.Box, got {obs_space!r}")
+        self.config = config
+        self.n_moves, self._start = int(action_space.n), int(action_space.start)
+        S, H = int(np.prod(obs_space.shape, dtype=np.int64)), config.history
+        if (self.n_moves + 1) ** (H + 1) >= 2**62:
+            raise ValueError(f"history={H} with {self.n_moves} actions overflows the int64 sequence codes; "
+                             "use a smaller history")
+        self.observation_space, self.action_space = obs_space, action_space
+        self.channel_names = tuple(channel_names) if channel_names and len(channel_names) == S \
+            else tuple(f"obs[{i}]" for i in range(S))
+        self.action_names = tuple(action_names) if action_names and len(action_names) == self.n_moves \
+            else tuple(str(self._start + i) for i in range(self.n_moves))
+        self._scaler = FeatureScaler(obs_space, self.channel_names)
+        self.memory = Memory(self.n_moves, S, H)
+        self._windows = CorrelationWindows(S, H, config.window)
+        self._planner = Planner(self.memory, self._windows, self._scaler, config.metric, config.k, config.horizon)
+        self._ctx = Context(S, H, self.n_moves)
+        self._eval = EvalState()
+        learn_seq, eval_seq = np.random.SeedSequence(config.seed).spawn(2)
+        self._rng = np.random.Generator(np.random.PCG64(learn_seq))
+        self._eval_rng = np.random.Generator(np.random.PCG64(eval_seq))
+        self.log = StepLog(S)
+        self.num_timesteps = 0
+        self._decision: tuple[acting.Decision, Prediction | None] | None = None
+        self._learn_obs: np.ndarray | None = None
+        self._observed: object = None  # the next_obs object last passed to observe()
+        self._env_seeded = False
+
+    # ----- learning -------------------------------------------------------------------------------
+    def learn(self, total_timesteps: int, callback: Callable[[ESMCAgent], bool | None] | None = None,
+              progress_bar: bool = False) -> ESMCAgent:
+        """Learn online for ``total_timesteps`` env steps, as in the paper: the agent steps ``env`` itself.
+
+        The first call resets the env (with ``seed`` if one was given); later calls continue the episode.
+        On ``terminated`` or ``truncated`` the env is reset and the context cleared; the memory never is.
+
+        :param total_timesteps: env steps to take.
+        :param callback: ``callback(agent)``, called after every step (the step is in ``agent.log``);
+            returning ``False`` stops learning (``None``/``True`` go on).
+        :param progress_bar: show a tqdm progress bar.
+        :return: self.
+        """
+        if self.env is None:
+            raise RuntimeError("this agent has no env: pass one to ESMCAgent.load(path, env=...)")
+        env = self.env
+        bar = None
+        if progress_bar:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=total_timesteps)
+        obs = self._learn_obs
+        if obs is None:
+            obs, _ = env.reset(seed=None if self._env_seeded else self.config.seed)
+            self._env_seeded = True
+            self.reset_context()
+        try:
+            for _ in range(total_timesteps):
+                action = self.act(obs)
+                obs, reward, terminated, truncated, info = env.step(action)
+                self.observe(obs, reward, terminated, truncated, info)
+                if terminated or truncated:
+                    obs, _ = env.reset()
+                self._learn_obs = obs
+                if bar is not None:
+                    bar.update(1)
+                if callback is not None and callback(self) is False:
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+        return self
+
+    def act(self, obs: Any) -> int:
+        """Choose the action for the current observation (low-level API; pair each call with :meth:`observe`).
+
+        A custom loop: ``obs, _ = env.reset(); agent.reset_context()``; then each step
+        ``action = agent.act(obs)``, ``obs, r, term, trunc, info = env.step(action)``,
+        ``agent.observe(obs, r, term, trunc, info)``, and after ``term or trunc``
+        ``obs, _ = env.reset()`` (observe has already cleared the context).
+
+        :param obs: the env's current observation: the one ``env.reset()`` returned at an episode's start,
+            else the ``next_obs`` last passed to :meth:`observe` (the context already holds it; a
+            different one raises).
+        :return: the env action (``Discrete.start`` + movement index).
+        """
+        ctx = self._ctx
+        if ctx.pending is not None:
+            raise RuntimeError("act() was called again before observe(): pass the step's outcome to observe() first")
+        if obs is not self._observed or not ctx.length:  # the object observe() has checked needs no check
+            x = self._scaler.check(obs)
+            if ctx.length and not np.array_equal(x.astype(np.float32), ctx.obs[: self.memory.S]):
+                raise ValueError("act() got an observation that differs from the next_obs of the last observe(); "
+                                 "pass the env's latest observation (or call reset_context() after an env reset)")
+        decision, pred = self._decide(ctx, self._rng, False)
+        ctx.pending, ctx.plan = decision.move, decision.plan
+        self._decision = (decision, pred)
+        return decision.move + self._start
+
+    def observe(self, next_obs: Any, reward: float, terminated: bool, truncated: bool,
+                info: dict | None = None) -> None:
+        """Learn from the outcome of the action :meth:`act` returned (the env's ``step`` results, in order).
+
+        Records the eSMCs of this step for all history lengths with u = the utility, completes those of
+        the previous step with (this movement, ``next_obs``, u), updates the correlation windows, logs the
+        step, and on ``terminated or truncated`` clears the context (a reset; the memory stays).
+
+        :param next_obs: the observation the action produced.
+        :param reward: the env reward.
+        :param terminated: the env's terminated flag. :param truncated: the env's truncated flag.
+        :param info: the env's info dict (numeric entries go to the log).
+        """
+        ctx = self._ctx
+        if ctx.pending is None or self._decision is None:
+            raise RuntimeError("observe() needs the action of a preceding act() call")
+        info = {} if info is None else info
+        x = self._scaler.check(next_obs)
+        u = float(self.utility_fn(reward, info)) if self.utility_fn is not None else float(reward)
+        if not math.isfinite(u):
+            raise ValueError(f"the utility must be a finite number, got {u!r} (reward {reward!r})")
+        self._scaler.update(x)
+        decision, pred = self._decision
+        m = ctx.pending
+        ctx.push(m, x.astype(np.float32))
+        col = self.memory.add(m, ctx.obs, u, self.num_timesteps)
+        if ctx.prev is not None:
+            pm, pcol, pcodes = ctx.prev
+            self.memory.complete(pm, pcol, pcodes, ctx.obs[: self.memory.S], m, u)
+            if ctx.prev2 is not None:
+                self.memory.complete_second(ctx.prev2[0], ctx.prev2[1], m, u)
+            ctx.prev2 = (pm, pcol)
+        self._windows.update(ctx.codes, self.memory.blocks[m], col)
+        ctx.prev = (m, col, list(ctx.codes))
+        ctx.u, ctx.pending, self._decision = u, None, None
+        self._observed = next_obs
+        self.log.append(
+            ctx.obs[: self.memory.S], info, action=m + self._start, reward=float(reward), utility=u, branch=decision.branch,
+            n_similar=0 if pred is None else pred.n_similar,
+            max_distance=math.nan if pred is None else pred.max_distance,
+            value=decision.value, p_execute=decision.p,
+            plan_history=pred.level[m] if decision.branch == acting.PLAN and pred is not None else -1,
+            terminated=bool(terminated), truncated=bool(truncated))
+        self.num_timesteps += 1
+        if terminated or truncated:
+            ctx.reset()
+
+    def reset_context(self) -> None:
+        """Start a new episode: clear the learning context and plan (never the memory)."""
+        self._ctx.reset()
+        self._decision = None
+
+    def _decide(self, ctx: Context, rng: np.random.Generator,
+                deterministic: bool) -> tuple[acting.Decision, Prediction | None]:
+        pred = self._planner.predict(ctx) if ctx.length else None
+        u = ctx.u
+        if math.isnan(u):  # predict: the utility of the last step is unknown
+            mem = self.memory
+            u = pred.u_estimate if pred is not None else (mem.u_sum / mem.u_count if mem.u_count else 0.0)
+        previous = ctx.moves[0] if ctx.length else None
+        decision = acting.decide(pred, ctx.plan, previous, u, self.config.horizon, self.n_moves, rng,
+                                 deterministic, self.config.exploration)
+        return decision, pred
+
+    # ----- evaluation -----------------------------------------------------------------------------
+    def predict(self, observation: Any, state: EvalState | None = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = False) -> tuple[np.ndarray, EvalState]:
+        """Actions for observations, frozen (no memory, correlation or scaling updates), as in SB3.
+
+        Works with ``stable_baselines3.common.evaluation.evaluate_policy``. It keeps its own context per
+        env (the action it returned last and the observation that follows), apart from the learning
+        context, and clears an env's context where ``episode_start`` is true. Its draws come from a
+        separate seeded generator, so evaluating does not change a later learning run.
+
+        :param observation: one observation, or a batch of shape (n_envs, *obs_shape).
+        :param state: the state this method returned before (None: the agent's own evaluation state).
+        :param episode_start: per env, whether ``observation`` starts an episode.
+        :param deterministic: execute the best plan always (and keep the previous movement where there is
+            none); else draw as in learning.
+        :return: (actions, state): an array of env actions of shape (n_envs,), or () for one observation.
+        """
+        obs = np.asarray(observation)
+        shape = self._scaler.shape
+        single = obs.shape == shape or obs.shape == (self._scaler.size,) and obs.ndim == 1
+        if single:
+            obs = obs.reshape((1,) + shape)
+        elif obs.shape[1:] != shape:
+            raise ValueError(f"observation has shape {obs.shape}, expected {shape} or a batch (n_envs, *{shape})")
+        ev = self._eval if state is None else state
+        if not isinstance(ev, EvalState):
+            raise TypeError(f"state must be None or the EvalState predict returned, got {type(state).__name__}")
+        n = obs.shape[0]
+        if len(ev.contexts) != n:
+            ev.contexts = [Context(self.memory.S, self.config.history, self.n_moves) for _ in range(n)]
+        starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(-1)
+        if starts.shape != (n,):
+            raise ValueError(f"episode_start has {starts.size} entries for {n} observations")
+        actions = np.empty(n, np.int64)
+        for i in range(n):
+            ctx = ev.contexts[i]
+            x = self._scaler.check(obs[i])
+            if starts[i]:
+                ctx.reset()
+            elif ctx.pending is not None:
+                ctx.push(ctx.pending, x.astype(np.float32))
+            decision, _ = self._decide(ctx, self._eval_rng, deterministic)
+            ctx.pending, ctx.plan = decision.move, decision.plan
+            actions[i] = decision.move + self._start
+        return (actions[0] if single else actions), ev
+
+    # ----- inspection -----------------------------------------------------------------------------
+    def movement_index(self, movement: int | str) -> int:
+        """:param movement: a movement name (``action_names``) or env action. :return: its movement index."""
+        if isinstance(movement, str):
+            if movement not in self.action_names:
+                raise ValueError(f"unknown movement {movement!r}; allowed: {', '.join(self.action_names)}")
+            return self.action_names.index(movement)
+        m = int(movement) - self._start
+        if not 0 <= m < self.n_moves:
+            raise ValueError(f"movement {movement!r} is not an action of {self.action_space}")
+        return m
+
+    def correlations(self, movement_sequence: Sequence[int | str]) -> np.ndarray:
+        """The correlations r_pi(s, tau) of a movement sequence (the paper's Fig. 5, Fig. 7).
+
+        :param movement_sequence: pi = (m(t), m(t-1), ..., m(t-h)), most recent first, as in the paper;
+            env actions or names from ``action_names``; 1 .. H + 1 movements.
+        :return: r, shape (h + 1, S): ``r[tau, s]`` is the correlation of channel ``channel_names[s]``
+            tau steps back with u(t), over the sequence's last W repetitions; ones if fewer than 3.
+        """
+        moves = [self.movement_index(m) for m in movement_sequence]
+        if not 1 <= len(moves) <= self.config.history + 1:
+            raise ValueError(f"a movement sequence has 1 to {self.config.history + 1} movements, got {len(moves)}")
+        return self._windows.r(sequence_code(moves, self.n_moves), len(moves) - 1)
+
+    def memory_sizes(self) -> np.ndarray:
+        """:return: completed (matchable) eSMCs per history length h, shape (H + 1,)."""
+        return self.memory.sizes.copy()
+
+    @property
+    def scaling(self) -> str:
+        """:return: ``"bounds"`` (every channel from the Box bounds), ``"running"`` or ``"mixed"``."""
+        return self._scaler.scaling
+
+    # ----- persistence ----------------------------------------------------------------------------
+    def save(self, path: str) -> None:
+        """Save the whole state (memory, windows, context, log, generator states) as plain data.
+
+        A zip with ``meta.json`` (versions, config, context, generator states) and ``arrays.npz``; no
+        pickled code. ``utility_fn`` and the env are not saved.
+
+        :param path: file to write.
+        """
+        persistence.save(self, path)
+
+    @classmethod
+    def load(cls, path: str, env: gym.Env | None = None,
+             utility_fn: Callable[[float, dict], float] | None = None) -> ESMCAgent:
+        """Load an agent saved by :meth:`save`; it continues exactly as the saved one would have.
+
+        :param path: the file.
+        :param env: the env to learn in (its spaces must match the saved ones); ``learn`` starts with a
+            reset, while ``act``/``observe`` continue the saved context.
+        :param utility_fn: the utility function, if the saved agent had one.
+        :return: the agent.
+        """
+        return persistence.load(cls, path, env, utility_fn)
+
+
+def _names(env: gym.Env, attr: str) -> Sequence[str] | None:
+    names = getattr(getattr(env, "unwrapped", env), attr, None)
+    return None if names is None else tuple(str(n) for n in names)

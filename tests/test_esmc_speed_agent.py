@@ -1,0 +1,40 @@
+"""Smoke test of benchmarks/speed_agent.py with a tiny budget, and of its synthetic memory fill."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("robotino_env")
+
+from benchmarks import speed_agent  # noqa: E402
+
+
+def test_speed_agent_runs_with_a_tiny_budget():
+    args = speed_agent.AgentSpeedArgs(sizes=(400, 2000), reps=5, warmup=2, template_steps=60)
+    result = speed_agent.run(args=args)
+    assert result["env"] == "RobotinoBox-v0"
+    assert [r["stored_esmcs"] for r in result["rows"]] == [394, 1994]  # whole steps of 4 eSMCs, less 2 steps
+    for row in result["rows"]:
+        assert 0 < row["agent_median_ms"] <= row["agent_p95_ms"] and row["env_median_ms"] > 0
+
+
+def test_synthetic_fill_makes_a_consistent_memory():
+    env, _ = speed_agent.make_env()
+    args = speed_agent.AgentSpeedArgs(template_steps=60)
+    tpl = speed_agent.template(env, args)
+    data = speed_agent.synthetic(tpl, 502, env, np.random.default_rng(0))
+    agent = speed_agent.ESMCAgent(env, seed=0)
+    speed_agent.fill(agent, data)
+    assert agent.memory_sizes().tolist() == [500, 499, 498, 497]
+    for a, b in enumerate(agent.memory.blocks):  # every column: its movement, o(t+1), m(t+1), m(t+2)
+        t = b.t[: b.n]
+        assert (data["m"][t] == a).all()
+        np.testing.assert_array_equal(b.X[:16, : b.n], data["o"][t + 1].T)
+        np.testing.assert_array_equal(b.m1[: b.n], data["m"][t + 1])
+        np.testing.assert_array_equal(b.m2[: b.n], data["m"][t + 2])
+    obs, _ = env.reset(seed=1)
+    agent.reset_context()
+    for _ in range(6):
+        obs, r, term, trunc, info = env.step(agent.act(obs))
+        agent.observe(obs, r, term, trunc, info)
+    log = agent.log.as_arrays()
+    assert log["n_similar"][-1] >= 10 and not np.isnan(log["value"][-1])  # it matches the filled memory

@@ -246,7 +246,6 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self._rollout = rollout.Rollout(nthread=0)  # no thread pool: one env, one core
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
-        self._closed = False
 
     # ------------------------------------------------------------------ set-up helpers
     @staticmethod
@@ -460,4 +459,3 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
-        self._closed = True

@@ -1,0 +1,192 @@
+"""Command line: run what the chosen figures need, then per figure its data, PNG and summary, then the claims."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+from benchmarks.common import library_versions, write_json
+from benchmarks.paper import experiments as E
+from benchmarks.paper.config import FIGURES, QUICK, STEPS_PER_MIN, PaperArgs
+from benchmarks.paper.figures import PLOT
+from benchmarks.paper.runs import FailureRun, execute, load_record
+
+
+def parse_args(argv: list[str] | None = None) -> PaperArgs:
+    import benchmarks.paper as pkg
+
+    p = argparse.ArgumentParser(prog="python -m benchmarks.paper", description=pkg.__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    d = PaperArgs()
+    p.add_argument("figure", nargs="+", choices=FIGURES + ("all",), help="which figure(s); all = fig3 ... fig7")
+    p.add_argument("--seeds", type=int, help=f"seeds per condition (default {d.seeds}; quick {QUICK['seeds']})")
+    p.add_argument("--first-seed", type=int, help="first seed (default 0)")
+    p.add_argument("--minutes", type=float,
+                   help=f"simulated minutes of learning per run (default {d.minutes:g}; quick {QUICK['minutes']:g}); "
+                        f"Fig. 7 trains this long, then {d.after_min:g} more minutes "
+                        f"(IR1 fails from minute {d.fail_start_min:g} to {d.fail_end_min:g} of those)")
+    p.add_argument("--fig4-input", choices=["raw", "all3"],
+                   help="Fig. 4's input: raw (default) or all3 = every channel at 3 levels, where exact "
+                        "matching can match (written as fig4_all3.*)")
+    p.add_argument("--jobs", type=int, help="runs in parallel processes (default 1; one core each)")
+    p.add_argument("--out", type=Path, help=f"output folder (default {d.out}; quick {QUICK['out']})")
+    p.add_argument("--quick", action="store_true", help="smoke run of seconds: 2 simulated minutes, 2 seeds")
+    p.add_argument("--replot", action="store_true", help="redraw PNGs, summaries and claims from saved data")
+    p.add_argument("--no-progress", dest="progress", action="store_false", default=None, help="no progress bars")
+    ns = vars(p.parse_args(argv))
+    chosen = ns.pop("figure")
+    figs = FIGURES if "all" in chosen else tuple(chosen)
+    given = {k: v for k, v in ns.items() if v is not None and k not in ("quick", "replot")}
+    args = replace(d, **{**(QUICK if ns["quick"] else {}), **given}, figures=tuple(f for f in FIGURES if f in figs),
+                   quick=ns["quick"], replot=ns["replot"])
+    for f in ("seeds", "jobs"):
+        if getattr(args, f) < 1:
+            p.error(f"--{f} must be at least 1")
+    if args.steps < 4:
+        p.error("--minutes must give at least 4 epochs (2 s)")
+    if not 0 <= args.fail_start_min < args.fail_end_min <= args.after_min:
+        p.error("the failure window must lie inside the minutes after training")
+    return args
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    args = parse_args(argv)
+    out = Path(args.out)
+    timing: dict[str, Any] = {}
+    if not args.replot:
+        runs = [r for f in args.figures for r in E.runs_for(f, args)]
+        t0 = time.perf_counter()
+        timing = execute(runs, out, args.jobs, args.progress)
+        timing["total_s"] = time.perf_counter() - t0
+    results = {}
+    for fig in args.figures:
+        data = E.BUILD[fig](args)
+        runs = E.runs_for(fig, args)
+        runs += [r.base for r in runs if isinstance(r, FailureRun)]
+        codes = {json.dumps((load_record(r, out) or {}).get("code"), sort_keys=True) for r in runs}
+        data["code"] = [json.loads(c) for c in sorted(codes)]
+        if len(codes) > 1:
+            print(f"WARNING: {fig}'s runs were made by {len(codes)} different versions of the code (see 'code' in "
+                  f"{fig}.json and runs/*.json)")
+        data["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(args).items()}
+        data["versions"] = library_versions()
+        name = E.figure_name(fig, args)
+        write_json(E.figure_path(out, name, "json"), _finite(data))
+        PLOT[fig](data, E.figure_path(out, name, "png"))
+        print("\n".join(E.SUMMARY[fig](data)))
+        results[fig] = data
+    claims = write_claims(out)
+    if timing:
+        print(f"runs: {', '.join(f'{k} {v:.1f} s' for k, v in timing.items())}")
+    print(f"wrote {', '.join(str(E.figure_path(out, E.figure_name(f, args), 'png')) for f in args.figures)}, "
+          f"{out / 'claims.md'}, {out / 'runs'}/")
+    return {"figures": results, "claims": claims, "timing": timing}
+
+
+def _finite(x: Any) -> Any:
+    """NaN and infinities become null (strict JSON)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    return x
+
+
+# ------------------------------------------------------------------------------------ claims
+def _cell(e: dict[str, Any] | None, f: str = ".3f") -> str:
+    if e is None or e.get("mean") is None:
+        return "-"
+    lo, hi = e.get("low"), e.get("high")
+    ci = f" [{lo:{f}}, {hi:{f}}]" if lo is not None and hi is not None else ""
+    return f"{e['mean']:{f}}{ci}"
+
+
+def write_claims(out: Path) -> dict[str, Any]:
+    """claims.json and claims.md from whichever figN.json exist in ``out``."""
+    figs = {}
+    for f in FIGURES + ("fig4_all3",):
+        p = E.figure_path(out, f, "json")
+        if p.exists():
+            figs[f] = json.loads(p.read_text())
+    rows: list[list[str]] = []
+    claims: dict[str, Any] = {}
+    for key, tag in (("fig4", ""), ("fig4_all3", " (all3 input)")):
+        if key not in figs:
+            continue
+        d = figs[key]
+        w = d["window"] / STEPS_PER_MIN
+        claims["i" + tag.replace(" (all3 input)", "_all3")] = {"values": d["values"], "order": d["claim_i"]}
+        for q in ("collision_rate", "motor_current"):
+            for m, v in d["values"].items():
+                rows.append([f"(i){tag}", f"{q.replace('_', ' ')}, {m}", f"first {w:g} min: {_cell(v['first'][q])}",
+                             f"last {w:g} min: {_cell(v['last'][q])}"])
+            c = d["claim_i"][q]
+            diffs = "; ".join(f"{k}: {_cell(e)}" for k, e in c["paired_differences"].items())
+            rows.append([f"(i){tag}", f"{q.replace('_', ' ')}: {c['order']} (last {w:g} min)",
+                         f"means: {'holds' if c['holds_for_means'] else 'does not hold'}; "
+                         f"seeds: {c['seeds_where_order_holds']}/{c['seeds']}",
+                         f"paired differences {diffs}; pairs {c['pairs_seeds']}"])
+        for m, v in d["values"].items():
+            rows.append([f"(i){tag}", f"similar eSMCs, {m}", f"first: {_cell(v['first']['n_similar'], '.1f')}",
+                         f"last: {_cell(v['last']['n_similar'], '.1f')}"])
+            rows.append([f"(i){tag}", f"turning rate, {m}", f"first: {_cell(v['first']['turning_rate'])}",
+                         f"last: {_cell(v['last']['turning_rate'])}"])
+    if "fig5" in figs:
+        d = figs["fig5"]
+        claims["ii"] = d["claim_ii"]
+        for label, c in d["claim_ii"].items():
+            rows.append(["(ii)", f"{label}: largest max-over-tau |r|",
+                         f"channels {', '.join(c['top_channels'])}; IR {', '.join(c['top_ir'])}",
+                         f"per-seed top IR {', '.join(c['per_seed_top_ir'])}"])
+            rows.append(["(ii)", f"{label}: front IR (1, 2, 9) vs rear IR (5, 6) vs right IR (7, 8, 9)",
+                         f"front {_cell(c['front_ir'])}; rear {_cell(c['rear_ir'])}; right {_cell(c['right_ir'])}",
+                         f"front - rear {_cell(c['front_minus_rear'])}; front > rear in "
+                         f"{c['seeds_front_gt_rear']}/{c['seeds']} seeds"])
+    if "fig6" in figs:
+        d = figs["fig6"]
+        w = d["window"] / STEPS_PER_MIN
+        claims["iii"] = d["claim_iii"]
+        for q, c in d["claim_iii"].items():
+            rows.append(["(iii)", f"{q.replace('_', ' ')}, last {w:g} min: 10 vs 3 IR levels",
+                         f"10: {_cell(c['levels_10'])}; 3: {_cell(c['levels_3'])}",
+                         f"10 - 3: {_cell(c['difference_10_minus_3'])}; 10 <= 3 in {c['seeds_10_le_3']}/{c['seeds']} seeds"])
+    if "fig7" in figs:
+        d = figs["fig7"]
+        claims["iv"] = d["claim_iv"]
+        c = d["claim_iv"]
+        ph = d["phases"]
+        names = {k: f"{k} (min {v[0] / STEPS_PER_MIN:g}-{v[1] / STEPS_PER_MIN:g})" for k, v in ph.items()}
+        for label, per in c["abs_r_IR1"].items():
+            rows.append(["(iv)", f"|r(IR1)|, {label}",
+                         "; ".join(f"{names[k]}: {_cell(per[k])}" for k in ("before", "during_settled")),
+                         "; ".join(f"{names[k]}: {_cell(per[k])}" for k in ("after", "after_settled"))])
+        per = c["abs_r_IR2"]["all forward"]
+        rows.append(["(iv)", "|r(IR2)|, all forward (control)",
+                     "; ".join(f"{names[k]}: {_cell(per[k])}" for k in ("before", "during_settled")),
+                     "; ".join(f"{names[k]}: {_cell(per[k])}" for k in ("after", "after_settled"))])
+        for p, per in c["behaviour"].items():
+            rows.append(["(iv)", p.replace("_", " "),
+                         "; ".join(f"{names[k]}: {_cell(per[k])}" for k in ("before", "during")),
+                         f"{names['after']}: {_cell(per['after'])}"])
+    versions = library_versions()
+    n_seeds = sorted({len(f["seeds"]) for f in figs.values() if "seeds" in f})
+    md = ["# The paper's claims in RobotinoBox-v0", "",
+          f"Values: mean over seeds [95 % Student-t interval]; {'/'.join(map(str, n_seeds))} seeds. Data: "
+          "`figN.json`, `runs/`. |r|: max over tau per channel (ii), mean over tau (iv).", "",
+          "| claim | quantity | value | value / check |", "|---|---|---|---|"]
+    md += ["| " + " | ".join(r) + " |" for r in rows]
+    md += ["", "## Versions", ""] + [f"- {k}: {v}" for k, v in versions.items()]
+    payload = {"claims": claims, "versions": versions, "figures": list(figs)}
+    write_json(out / "claims.json", _finite(payload))
+    tmp = out / "claims.md.tmp"
+    tmp.write_text("\n".join(md) + "\n")
+    os.replace(tmp, out / "claims.md")
+    return payload

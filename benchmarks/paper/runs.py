@@ -1,0 +1,403 @@
+"""The learning runs behind the figures: what each depends on, running it, its files, resume."""
+
+from __future__ import annotations
+
+import io
+import json
+import multiprocessing
+import os
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from benchmarks.common import library_versions, write_json
+from benchmarks.paper.config import ENV_ID, EPOCH_S, FAILING, FIG7_SEQUENCES, SAVED_SEQUENCES, STEPS_PER_MIN
+
+#: per-epoch columns of a run's CSV, before the 16 channels (ints first)
+INT_COLUMNS = ("epoch", "action", "branch", "n_similar")
+FLOAT_COLUMNS = ("utility", "max_distance", "x_position", "y_position", "yaw", "utility_terms.bumper",
+                 "utility_terms.motor_avg", "utility_terms.motor_inc", "utility_terms.accel")
+FAILURE_EVAL_SEED = 1_000_000  # the failure run's env is reset with this + seed
+#: the agent's input: the raw 16 channels, IR1-IR9 quantized (Fig. 6), or every channel at 3 levels
+INPUTS = {"raw": None, "ir3": "QuantizeObservation(levels=3) on IR1-IR9",
+          "ir10": "QuantizeObservation(levels=10) on IR1-IR9",
+          "all3": "QuantizeObservation(levels=3, channels=range(16)): every channel at 3 levels"}
+
+
+@dataclass(frozen=True)
+class BaseRun:
+    """One agent learning online from a seeded reset for ``steps`` epochs (one episode)."""
+
+    metric: str  # correlation, euclidean, exact
+    input: str  # one of INPUTS
+    seed: int
+    steps: int
+
+    @property
+    def name(self) -> str:
+        return f"base__{self.metric}__{self.input}__seed{self.seed}__{self.steps}ep"
+
+    @property
+    def saves_agent(self) -> bool:
+        """Correlation runs on the raw input keep their agent: Fig. 7 trains on from it."""
+        return self.metric == "correlation" and self.input == "raw"
+
+    def config(self) -> dict[str, Any]:
+        from esmc_agent import ESMCConfig
+
+        cfg = {"kind": "base", **asdict(self), "env_id": ENV_ID, "max_episode_steps": self.steps,
+               "wrapper": INPUTS[self.input],
+               "agent": ESMCConfig(metric=self.metric, seed=self.seed).to_dict(),
+               "saved_sequences": {k: list(v) for k, v in SAVED_SEQUENCES.items()}}
+        return json.loads(json.dumps(cfg))
+
+
+@dataclass(frozen=True)
+class FailureRun:
+    """Fig. 7: the trained agent of ``base`` learns on for ``after_steps`` epochs with IR1 failing."""
+
+    seed: int
+    train_steps: int
+    after_steps: int
+    fail_start_s: float  # simulated seconds into the run after training
+    fail_end_s: float
+    record_every: int
+
+    @property
+    def base(self) -> BaseRun:
+        return BaseRun("correlation", "raw", self.seed, self.train_steps)
+
+    @property
+    def name(self) -> str:
+        return (f"failure__seed{self.seed}__{self.train_steps}+{self.after_steps}ep"
+                f"__{self.fail_start_s:g}-{self.fail_end_s:g}s")
+
+    def config(self) -> dict[str, Any]:
+        cfg = {"kind": "failure", **asdict(self), "env_id": ENV_ID, "max_episode_steps": self.after_steps,
+               "channel": FAILING, "mode": "random", "env_reset_seed": FAILURE_EVAL_SEED + self.seed,
+               "base_run": self.base.name, "recorded_sequences": {k: list(v) for k, v in FIG7_SEQUENCES.items()}}
+        return json.loads(json.dumps(cfg))
+
+
+Run = BaseRun | FailureRun
+
+
+def code_fingerprint() -> dict[str, dict[str, str]]:
+    """Where the agent's and the env's code was imported from, and a SHA-256 over its .py files (the
+    figures warn when their runs were made by different code)."""
+    import hashlib
+    import importlib
+
+    out = {}
+    for name in ("esmc_agent", "robotino_env"):
+        root = Path(importlib.import_module(name).__file__).parent
+        h = hashlib.sha256()
+        for f in sorted(root.glob("*.py")):
+            h.update(f.name.encode() + b"\0" + f.read_bytes())
+        out[name] = {"path": str(root), "sha256": h.hexdigest()[:16]}
+    return out
+
+
+# ------------------------------------------------------------------------------------------ files
+def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_csv(path: Path, columns: dict[str, np.ndarray], int_columns: tuple[str, ...] = ()) -> None:
+    """A CSV with a header line, atomically; ints as %d, floats with 9 significant digits (float32 exact)."""
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[c], dtype=np.float64) for c in names])
+    fmt = ["%d" if c in int_columns else "%.9g" for c in names]
+    buf = io.StringIO()
+    np.savetxt(buf, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
+    _atomic_write(path, lambda p: p.write_text(buf.getvalue()))
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """:return: the columns of a CSV written by :func:`write_csv`."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def files(run: Run, out: Path) -> dict[str, Path]:
+    d = Path(out) / "runs"
+    f = {"json": d / f"{run.name}.json", "csv": d / f"{run.name}.csv"}
+    if isinstance(run, BaseRun) and run.saves_agent:
+        f["agent"] = d / f"{run.name}.agent.zip"
+    if isinstance(run, FailureRun):
+        f["trace"] = d / f"{run.name}.r.csv"
+    return f
+
+
+def load_record(run: Run, out: Path) -> dict[str, Any] | None:
+    """The run's JSON record if all its files are there and it was made with the same config, else None."""
+    f = files(run, out)
+    try:
+        record = json.loads(f["json"].read_text())
+    except (OSError, ValueError):
+        return None
+    if not record.get("complete") or record.get("config") != run.config():
+        return None
+    if not all(p.exists() for p in f.values()):
+        return None
+    with open(f["csv"]) as fh:
+        rows = sum(1 for _ in fh) - 1
+    n = run.steps if isinstance(run, BaseRun) else run.after_steps
+    return record if rows == n else None
+
+
+def load_data(run: Run, out: Path) -> dict[str, Any]:
+    """The run's record with its CSV columns under ``"epochs"`` (and ``"trace"`` for failure runs)."""
+    record = load_record(run, out)
+    if record is None:
+        raise FileNotFoundError(f"run {run.name} has no complete data in {Path(out) / 'runs'}; run it first "
+                                "(without --replot)")
+    f = files(run, out)
+    record["epochs"] = read_csv(f["csv"])
+    if "trace" in f:
+        record["trace"] = read_csv(f["trace"])
+    return record
+
+
+# ---------------------------------------------------------------------------------------- running
+def make_env(input: str, max_episode_steps: int):
+    import gymnasium as gym
+
+    import robotino_env  # noqa: F401  (registers the env in a spawned worker)
+    from robotino_env.wrappers import QuantizeObservation
+
+    env = gym.make(ENV_ID, max_episode_steps=max_episode_steps)
+    if input == "raw":
+        return env
+    if input in ("ir3", "ir10"):
+        return QuantizeObservation(env, levels=int(input[2:]))
+    if input == "all3":
+        return QuantizeObservation(env, levels=3, channels=range(16))
+    raise ValueError(f"unknown input {input!r}; allowed: {', '.join(INPUTS)}")
+
+
+def _epoch_columns(log: dict[str, np.ndarray], channels: tuple[str, ...], rows: slice) -> dict[str, np.ndarray]:
+    n = len(log["action"][rows])
+    cols: dict[str, np.ndarray] = {"epoch": np.arange(n)}
+    for c in INT_COLUMNS[1:] + FLOAT_COLUMNS:
+        cols[c] = log[c][rows]
+    obs = log["obs"][rows]
+    for i, c in enumerate(channels):
+        cols[c] = obs[:, i]
+    return cols
+
+
+class _Progress:
+    """A tqdm bar updated from the agent's per-step callback (off for parallel workers)."""
+
+    def __init__(self, total: int, desc: str, enabled: bool) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total, desc=desc, unit="epoch", leave=False, mininterval=1.0)
+
+    def update(self) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_base(run: BaseRun, out: str, progress: bool = False) -> dict[str, Any]:
+    """Learn; write the per-epoch CSV, the agent (correlation/raw), then the JSON record (last)."""
+    from esmc_agent import ESMCAgent
+
+    t0 = time.perf_counter()
+    env = make_env(run.input, run.steps)
+    agent = ESMCAgent(env, metric=run.metric, seed=run.seed)  # seed also seeds the env's first reset
+    bar = _Progress(run.steps, run.name, progress)
+    try:
+        agent.learn(run.steps, callback=lambda a: bar.update())
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    log = agent.log.as_arrays()
+    f = files(run, Path(out))
+    write_csv(f["csv"], _epoch_columns(log, agent.channel_names, slice(None)), INT_COLUMNS)
+    if "agent" in f:
+        _atomic_write(f["agent"], lambda p: agent.save(str(p)))
+    record = {
+        "complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
+        "code": code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.steps / wall, "channel_names": list(agent.channel_names),
+        "action_names": list(agent.action_names), "arena_size": list(env.unwrapped.arena_size),
+        "memory_sizes": agent.memory_sizes().tolist(),
+        "final_correlations": {k: agent.correlations(seq).tolist() for k, seq in SAVED_SEQUENCES.items()},
+        "final_samples": {k: int(agent._windows.samples(_code(agent, seq))) for k, seq in SAVED_SEQUENCES.items()},
+        "files": {k: p.name for k, p in f.items()},
+    }
+    write_json(f["json"], record)
+    return record
+
+
+def _code(agent, seq) -> int:
+    from esmc_agent.memory import sequence_code
+
+    return sequence_code([agent.movement_index(m) for m in seq], agent.n_moves)
+
+
+def run_failure(run: FailureRun, out: str, progress: bool = False) -> dict[str, Any]:
+    """Load the trained agent, learn on with IR1 failing; record r(IR1), r(IR2) every ``record_every`` epochs."""
+    import gymnasium as gym
+
+    import robotino_env  # noqa: F401
+    from esmc_agent import ESMCAgent
+    from robotino_env.wrappers import SensorFailure
+
+    t0 = time.perf_counter()
+    base = files(run.base, Path(out))
+    env = SensorFailure(gym.make(ENV_ID, max_episode_steps=run.after_steps), FAILING,
+                        start=run.fail_start_s, end=run.fail_end_s, mode="random")
+    agent = ESMCAgent.load(str(base["agent"]), env=env)
+    n0 = agent.num_timesteps
+    last = read_csv(base["csv"])
+    # continue where training ended; a pose that overlaps a wall by the contact's penetration is moved
+    # onto the nearest allowed one (the env's reset takes |x| <= L/2 - R, |y| <= W/2 - R)
+    from robotino_env.robotino_box import ROBOT_RADIUS
+
+    x, y, yaw = (float(last[k][-1]) for k in ("x_position", "y_position", "yaw"))
+    length, width = env.unwrapped.arena_size
+    hx, hy = length / 2 - ROBOT_RADIUS, width / 2 - ROBOT_RADIUS
+    pose = (min(max(x, -hx), hx), min(max(y, -hy), hy), yaw)
+    moved = float(np.hypot(pose[0] - x, pose[1] - y))
+    obs, _ = env.reset(seed=FAILURE_EVAL_SEED + run.seed, options={"pose": pose})
+    start = "training's last pose" + (f", moved {1000 * moved:.1f} mm off the wall" if moved else "")
+    agent.reset_context()
+    ch = [agent.channel_names.index(c) for c in ("IR1", "IR2")]
+    trace: list[list[float]] = []
+
+    def record(epoch: int) -> None:
+        row = [epoch]
+        for seq in FIG7_SEQUENCES.values():
+            r = agent.correlations(seq)  # (h + 1, S)
+            row += r[:, ch].T.reshape(-1).tolist()  # IR1 taus, then IR2 taus
+        trace.append(row)
+
+    bar = _Progress(run.after_steps, run.name, progress)
+    record(0)
+    try:
+        for i in range(run.after_steps):
+            action = agent.act(obs)
+            obs, reward, terminated, truncated, info = env.step(action)
+            agent.observe(obs, reward, terminated, truncated, info)
+            if terminated or truncated:
+                obs, _ = env.reset()
+            if (i + 1) % run.record_every == 0:
+                record(i + 1)
+            bar.update()
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    log = agent.log.as_arrays()
+    f = files(run, Path(out))
+    cols = _epoch_columns(log, agent.channel_names, slice(n0, None))
+    cols["sensor_failure"] = log["sensor_failure"][n0:]
+    write_csv(f["csv"], cols, INT_COLUMNS + ("sensor_failure",))
+    names = ["epoch"]
+    for label, seq in FIG7_SEQUENCES.items():
+        for c in ("IR1", "IR2"):
+            names += [f"r_{c}__{label.replace(' ', '')}__tau{t}" for t in range(len(seq))]
+    tr = np.array(trace, dtype=np.float64)
+    write_csv(f["trace"], {n: tr[:, i] for i, n in enumerate(names)}, ("epoch",))
+    record_json = {
+        "complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
+        "code": code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.after_steps / wall, "start": start, "start_pose": pose,
+        "trained_epochs": n0, "memory_sizes": agent.memory_sizes().tolist(),
+        "files": {k: p.name for k, p in f.items()},
+    }
+    write_json(f["json"], record_json)
+    return record_json
+
+
+def _run(run: Run, out: str, progress: bool) -> dict[str, Any]:
+    return run_base(run, out, progress) if isinstance(run, BaseRun) else run_failure(run, out, progress)
+
+
+def execute(runs: list[Run], out: Path, jobs: int = 1, progress: bool = True) -> dict[str, float]:
+    """Run what is not complete yet (base runs first: failure runs start from their agents).
+
+    :return: wall seconds spent per phase (``base``, ``failure``).
+    """
+    out = Path(out)
+    runs = list(dict.fromkeys(runs))
+    for r in [r for r in runs if isinstance(r, FailureRun)]:
+        if r.base not in runs:
+            runs.insert(0, r.base)
+    done = [r for r in runs if load_record(r, out) is not None]
+    todo = [r for r in runs if r not in done]
+    print(f"{len(runs)} runs: {len(done)} complete (skipped), {len(todo)} to run, {jobs} job(s); output in {out}")
+    spent: dict[str, float] = {}
+    failures: list[tuple[str, BaseException]] = []
+    for phase, kind in (("base", BaseRun), ("failure", FailureRun)):
+        batch = [r for r in todo if isinstance(r, kind)]
+        if not batch:
+            continue
+        t0 = time.perf_counter()
+        _execute_batch(batch, out, jobs, progress, failures)
+        spent[phase] = time.perf_counter() - t0
+    if failures:
+        raise SystemExit(f"{len(failures)} run(s) failed: {', '.join(n for n, _ in failures)}; the complete ones "
+                         "are saved and are skipped on a rerun")
+    return spent
+
+
+def _execute_batch(batch: list[Run], out: Path, jobs: int, progress: bool,
+                   failures: list[tuple[str, BaseException]]) -> None:
+    from tqdm.auto import tqdm
+
+    def report(run: Run, rec: dict | None, err: BaseException | None) -> None:
+        if err is not None:
+            failures.append((run.name, err))
+            tqdm.write(f"{run.name}: FAILED: {err!r}")
+        else:
+            tqdm.write(f"{run.name}: {rec['wall_time_s']:.1f} s ({rec['epochs_per_s']:.0f} epochs/s)")
+
+    overall = tqdm(total=len(batch), desc="runs", unit="run", disable=not progress)
+    if jobs > 1 and len(batch) > 1:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            futures = {pool.submit(_run, r, str(out), False): r for r in batch}
+            for fut in as_completed(futures):
+                err = fut.exception()
+                report(futures[fut], None if err else fut.result(), err)
+                overall.update(1)
+    else:
+        for r in batch:
+            if isinstance(r, FailureRun) and any(name == r.base.name for name, _ in failures):
+                failures.append((r.name, RuntimeError(f"its base run {r.base.name} failed")))
+                continue
+            try:
+                report(r, _run(r, str(out), progress), None)
+            except Exception as err:  # keep the others; the failed one reruns next time
+                report(r, None, err)
+            overall.update(1)
+    overall.close()
+
+
+def minutes(epochs: np.ndarray | int | float) -> np.ndarray | float:
+    """Simulated minutes of an epoch count."""
+    return np.asarray(epochs, dtype=np.float64) * EPOCH_S / 60.0 if not np.isscalar(epochs) \
+        else float(epochs) / STEPS_PER_MIN

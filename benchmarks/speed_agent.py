@@ -13,7 +13,9 @@ Without ``robotino_env`` a stand-in env (16 channels of a random walk in a box, 
 the output says so; its step time is then no reference.
 
 For stable timings set ``OPENBLAS_NUM_THREADS=1`` before numpy is imported (a threaded BLAS fights the
-env for cores on a small machine); the script records the setting.
+env for cores on a small machine); the script records the setting. The agent runs its compiled kernels
+where numba is installed (``esmc_agent.kernels``; ``ESMC_AGENT_NUMBA=0`` forces the numpy path); the
+output says which. The template run comes first, so a first run on a machine also compiles them there.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from esmc_agent import ESMCAgent
+from esmc_agent import ESMCAgent, kernels
 from esmc_agent.memory import sequence_code
 
 
@@ -191,7 +193,8 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
                      "largest_block": int(max(b.n for b in agent.memory.blocks))})
         del agent
     return {"benchmark": "agent_speed", "env": env_name, "metric": args.metric, "args": asdict(args),
-            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "rows": rows}
+            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "compiled": kernels.AVAILABLE,
+            "rows": rows}
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -207,7 +210,9 @@ def main(argv: list[str] | None = None) -> dict:
         path = write_json(Path(ns.out) / "agent_speed.json", result)
     except ImportError:
         path = None
-    print(f"agent step (act + observe) against the env step, {result['env']}, metric {result['metric']}:")
+    path_name = "compiled kernels (numba)" if result["compiled"] else "numpy path"
+    print(f"agent step (act + observe) against the env step, {result['env']}, metric {result['metric']}, "
+          f"{path_name}:")
     print(f"{'stored eSMCs':>13} {'agent median':>13} {'agent p95':>10} {'env median':>11} {'agent/env':>10}")
     for r in result["rows"]:
         print(f"{r['stored_esmcs']:>13,} {r['agent_median_ms']:>10.3f} ms {r['agent_p95_ms']:>7.3f} ms "

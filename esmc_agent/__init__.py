@@ -3,7 +3,9 @@
 Modules, one idea each: :mod:`~esmc_agent.features` (scaling to [0, 1]), :mod:`~esmc_agent.memory`
 (the stored eSMCs), :mod:`~esmc_agent.correlations` (sliding sensor-utility correlations),
 :mod:`~esmc_agent.matching` (the three metrics, k nearest), :mod:`~esmc_agent.planning` (forward
-chaining to T = 2), :mod:`~esmc_agent.acting` (the four branches), :mod:`~esmc_agent.agent` (the API).
+chaining to T = 2), :mod:`~esmc_agent.acting` (the four branches), :mod:`~esmc_agent.agent` (the API);
+for speed, :mod:`~esmc_agent.kernels` (the per-step loops compiled with numba, where it is installed)
+and :mod:`~esmc_agent.layout` (each block's records sorted by movement sequence, for those kernels).
 """
 
 from .acting import BRANCHES

@@ -97,9 +97,10 @@ def decide(pred: Prediction | None, plan: list[int], previous: int | None, u: fl
     :return: the decision.
     """
     if pred is not None:
-        best = np.flatnonzero(pred.values == pred.values.max())
-        i = int(best[0] if best.size == 1 else best[rng.integers(best.size)])
-        value = float(pred.values[i])
+        values = pred.values.tolist()  # a handful of plans: plain Python is faster than numpy here
+        value = max(values)
+        best = [j for j, v in enumerate(values) if v == value]
+        i = best[0] if len(best) == 1 else best[rng.integers(len(best))]
         p = min(max(value / horizon + 1.0, 0.0), 1.0)
         if deterministic or rng.random() < p:
             second = int(pred.second[i])

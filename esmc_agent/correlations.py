@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from ._grow import ensure_capacity
 from .memory import Block
 
@@ -31,6 +32,9 @@ class CorrelationWindows:
     :param n_obs: S, channels per observation.
     :param history: H, the largest history length.
     :param window: W, repetitions per window.
+
+    ``compiled`` (default: :data:`esmc_agent.kernels.AVAILABLE`) updates the sums and computes r through
+    the compiled kernels (the same arithmetic); False uses numpy.
     """
 
     SUMS = ("U2", "S3")
@@ -51,6 +55,7 @@ class CorrelationWindows:
         self.ref_u = 0.0
         self._tau = np.arange(history + 1)
         self._lower = (self._tau[None, :] <= self._tau[:, None])[:, :, None].astype(np.float64)  # [h, tau]
+        self.compiled = kernels.AVAILABLE
 
     def _row(self, code: int, level: int) -> int:
         row = self.rows.get(code)
@@ -82,6 +87,13 @@ class CorrelationWindows:
             self.ref_u = float(block.u0[col])
         L = len(codes)
         rows = np.array([self._row(c, h) for h, c in enumerate(codes)], np.int64)
+        if self.compiled:
+            wrapped = kernels.window_update(rows, block.context(col), float(block.u0[col]), self.ref_x, self.ref_u,
+                                            block.X, block.u0, self.ring, self.pos, self.count, self.S3, self.U2,
+                                            self._fresh, col, self.W)
+            for row in wrapped:
+                self._recompute(int(row), block)
+            return
         x = (block.context(col).reshape(self.H + 1, self.S) - self.ref_x) * self._lower[:L]
         u = np.full(L, block.u0[col] - self.ref_u)
         pos = self.pos[rows]
@@ -134,7 +146,10 @@ class CorrelationWindows:
         stale = [r for r in rows if r >= 0 and not self._fresh[r]]
         if stale:
             st = np.array(stale)
-            self._abs_r[st] = np.abs(self._r(st))
+            if self.compiled:
+                kernels.abs_r_rows(st, self.count, self.U2, self.S3, ZERO_VARIANCE, self._abs_r)
+            else:
+                self._abs_r[st] = np.abs(self._r(st))
             self._fresh[st] = True
         if min(rows) >= 0:
             return self._abs_r[rows]
@@ -142,6 +157,16 @@ class CorrelationWindows:
         known = [i for i, r in enumerate(rows) if r >= 0]
         out[known] = self._abs_r[[rows[i] for i in known]]
         return out
+
+    def rows_of(self, codes: list[int]) -> np.ndarray:
+        """:param codes: sequence codes. :return: their window rows, -1 for a sequence not seen."""
+        get = self.rows.get
+        return np.array([get(c, -1) for c in codes], np.int64)
+
+    def sums(self) -> tuple[np.ndarray, ...]:
+        """:return: (count, U2, S3, fresh, abs_r cache), the arrays :func:`esmc_agent.kernels.sequence_weights`
+        reads and updates."""
+        return self.count, self.U2, self.S3, self._fresh, self._abs_r
 
     def r(self, code: int, level: int) -> np.ndarray:
         """Signed r of one sequence.

@@ -60,6 +60,11 @@ class StepLog:
         self.n = i + 1
 
     def _put(self, name: str, value: object, i: int) -> None:
+        if type(value) is float:  # the common case, without the abstract-class check
+            col = self._info.get(name)
+            if col is not None:
+                col[i] = value
+                return
         if not isinstance(value, (numbers.Number, np.number, np.bool_)):
             return
         col = self._info.get(name)

@@ -86,7 +86,7 @@ def nearest_rows(D: np.ndarray, k: int, exact: bool,
             if mask is not None:
                 cand &= mask
         else:
-            cand = np.ones(D.shape, bool) if mask is None else mask
+            cand = np.ones(D.shape, bool) if mask is None else np.broadcast_to(mask, D.shape)
     ri, ci = np.nonzero(cand)
     d = D[ri, ci]
     order = np.lexsort((-ci, d, ri))

@@ -18,6 +18,10 @@ context and c over h steps: the latter are already in step 1's difference array.
 the columns c of the current block, with (m2, u2) = (m(t_c + 2), u(t_c + 2)). Candidates whose shared
 part alone exceeds a known k-th distance are skipped (exact pruning). For h = 0, pi' = (m1) and i are
 the eSMCs of block m1.
+
+Two implementations give the same predictions: the numpy path below (``Planner.predict``), and, where
+numba is installed, the compiled kernels of :mod:`~esmc_agent.kernels` on the sorted copies of
+:mod:`~esmc_agent.layout` (``Planner._predict_compiled``: the same steps, a few calls per step).
 """
 
 from __future__ import annotations
@@ -26,8 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels, layout
 from .context import Context
-from .correlations import CorrelationWindows
+from .correlations import ZERO_VARIANCE, CorrelationWindows
 from .features import FeatureScaler
 from .matching import differences, nearest_rows, weights
 from .memory import Block, Memory
@@ -64,6 +69,9 @@ class Planner:
 
     :param memory: the stored eSMCs. :param windows: the correlation windows. :param scaler: the features.
     :param metric: the metric. :param k: matches per history length. :param horizon: T, 1 or 2.
+
+    ``compiled`` (default: :data:`esmc_agent.kernels.AVAILABLE`) runs :meth:`predict` through the compiled
+    kernels; False runs the numpy path. Both give the same predictions.
     """
 
     def __init__(self, memory: Memory, windows: CorrelationWindows, scaler: FeatureScaler,
@@ -76,15 +84,26 @@ class Planner:
         self._buf = np.zeros(((self.H + 1) * self.S, 0), np.float32)
         tau = np.arange(self.H + 1)
         self._lower = (tau[None, :] <= tau[:, None])[:, :, None]  # [h, tau]: tau <= h
+        self.compiled = kernels.AVAILABLE
+        self._metric_code = kernels.METRIC_CODES[metric]
+        self._sorted = [layout.SortedBlock(self.S, self.H) for _ in range(self.A)]
+        self._levels: dict[tuple[int, bool], np.ndarray] = {}  # history lengths of the weight rows, by (L, T == 2)
 
     def _weights(self, codes: list[int], levels: np.ndarray) -> np.ndarray:
         """Weights of sequences ``codes`` (history lengths ``levels``): shape (len, H + 1, S), zero beyond h."""
         shape = (len(codes), self.H + 1, self.S)
+        if self.compiled:
+            out = np.empty(shape, np.float32)
+            kernels.sequence_weights(self.windows.rows_of(codes), levels, *self.windows.sums(), self.scaler.inv_range,
+                                     self._metric_code, ZERO_VARIANCE, out)
+            return out
         abs_r = self.windows.abs_r(codes) if self.metric == "correlation" else np.ones(shape)
         return weights(self.metric, abs_r, self.scaler.inv_range) * self._lower[levels]
 
     def predict(self, ctx: Context) -> Prediction | None:
         """:param ctx: the current context (L >= 1). :return: the candidate plans, or None without predictions."""
+        if self.compiled:
+            return self._predict_compiled(ctx)
         S, k, L = self.S, self.k, ctx.length
         b = self.memory.blocks[ctx.moves[0]]
         n = b.n
@@ -127,6 +146,60 @@ class Planner:
                           level={int(a): int(hstar[a]) for a in np.flatnonzero(hstar >= 0)},
                           n_similar=int(level.size), max_distance=max_d,
                           u_estimate=float(b.u0[col[longest]].mean()))
+
+    def _predict_compiled(self, ctx: Context) -> Prediction | None:
+        """:meth:`predict` through the compiled kernels: the same steps, each one call (the weights of
+        step 2 computed at once for every first movement)."""
+        S, k, L, A, metric = self.S, self.k, ctx.length, self.A, self._metric_code
+        b = self.memory.blocks[ctx.moves[0]]
+        if b.n == 0:
+            return None
+        ccodes = np.array(ctx.codes, np.int64)
+        second = self.T == 2
+        codes2 = [a + 1 + self.base * c for a in range(A) for c in [0] + ctx.codes[: L - 1]] if second else []
+        levels = self._levels.get((L, second))
+        if levels is None:
+            levels = self._levels[L, second] = np.tile(np.arange(L), 1 + A * second)
+        Wall = self._weights(ctx.codes + codes2, levels)
+        W = np.ascontiguousarray(Wall[:L, :L].reshape(L, L * S))
+        W2 = Wall[L:].reshape(A if second else 0, L, (self.H + 1) * S)
+        sb = self._sorted[ctx.moves[0]]
+        sb.refresh(b, max(int(bb.t[bb.n - 1]) for bb in self.memory.blocks if bb.n) - 2)
+        level, col, dist, lo, hi = kernels.scan_block(b.X, b.codes, b.n, sb.X, sb.codes, sb.orig, sb.m1, ctx.obs,
+                                                      ccodes, S, W, k, metric, A)
+        if level.size == 0:
+            return None
+        max_d = float(dist.max())
+        if self.metric == "euclidean":
+            max_d = float(np.sqrt(max_d))
+        hstar, q, qa = kernels.branches(level, col, b.m1, A)
+        u1 = b.u1[q]
+        groups = [a for a in range(A) if hstar[a] >= 0]
+        hs = [int(hstar[a]) for a in groups]
+        parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        if second:
+            for a, h in zip(groups, hs):
+                if h == 0:  # the chained context is (a o1): the eSMCs of block a
+                    bb, sel = self.memory.blocks[a], np.flatnonzero(qa == a)
+                    Q = np.ascontiguousarray(b.X[:S, q[sel]].T)
+                    qi, m2, u2 = kernels.one_step_matches(bb.X, bb.codes[0], bb.m1, bb.u1, bb.n, S,
+                                                          W2[a, 0, :S], Q, k, metric)
+                    parts.append((sel[qi], m2, u2))
+            if max(hs) > 0:
+                W0 = W2[:, :, :S] if self.metric != "euclidean" else np.sqrt(W2[:, :, :S])
+                parts.append(kernels.chained_matches(b.X, b.codes, b.m1, b.m2, b.u2, b.n, sb.X, sb.orig, sb.m2,
+                                                     lo, hi, ctx.obs, ccodes, S, hstar, W2, np.ascontiguousarray(W0),
+                                                     q, qa, k, metric))
+        if len(parts) == 1:
+            qi, m2, u2 = parts[0]
+        elif parts:
+            qi, m2, u2 = (np.concatenate(x) for x in zip(*parts))
+        else:
+            qi, m2, u2 = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+        codes, values = kernels.plan_values(qa, u1, self.T, qi, m2, u2, self.base)
+        return Prediction(first=codes // self.base, second=codes % self.base - 1, values=values,
+                          level=dict(zip(groups, hs)), n_similar=int(level.size), max_distance=max_d,
+                          u_estimate=float(b.u0[col[np.searchsorted(level, level[-1]):]].mean()))
 
     def _second_step(self, b: Block, A: np.ndarray, ctx: Context, members: np.ndarray, hstar: np.ndarray,
                      q: np.ndarray, qa: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

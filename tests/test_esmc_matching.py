@@ -85,3 +85,15 @@ def test_k_nearest_per_row():
             cols = np.flatnonzero(mask[q])
             expect = cols[np.lexsort((-cols, D[q, cols]))[:k]]
             assert ci[qi == q].tolist() == expect.tolist()
+
+
+def test_nearest_rows_broadcasts_a_row_mask_when_a_block_has_at_most_k_columns():
+    """Regression: with <= k columns and a (1, n) mask, every row (not only the first) gets its matches."""
+    from esmc_agent.matching import nearest_rows
+
+    D = np.array([[0.3, 0.1, 0.2], [0.5, 0.4, 0.6], [0.0, 0.9, 0.8]], np.float32)
+    mask = np.array([[True, False, True]])  # column 1 is no candidate
+    rows, cols, dist = nearest_rows(D, k=10, exact=False, mask=mask)
+    assert rows.tolist() == [0, 0, 1, 1, 2, 2]
+    assert cols.tolist() == [2, 0, 0, 2, 0, 2]  # nearest first within a row
+    np.testing.assert_allclose(dist, [0.2, 0.3, 0.5, 0.6, 0.0, 0.8])

@@ -1,0 +1,561 @@
+"""Compiled loops of the per-step hot path (numba), an optional accelerator of the numpy code.
+
+Each kernel does in one call what the numpy path does in tens to hundreds of small array operations:
+the step-1 scan of the current block (:func:`scan_block`), the step-2 matches of chained contexts
+(:func:`chained_matches`, :func:`one_step_matches`), the values of the candidate plans
+(:func:`plan_values`), the distance weights (:func:`sequence_weights`) and the correlation window
+updates (:func:`window_update`). Scans run over chunks of columns, row by row, so that the columns of a
+chunk are independent, vectorised sums, and over the ranges of a block's sorted copy
+(:mod:`~esmc_agent.layout`) where the matching columns are contiguous.
+
+They follow the arithmetic of the numpy path operation by operation (float32 distances, float64 sums,
+no fast-math), except that a distance's sum over its entries runs in entry order where the numpy path
+leaves the order to BLAS (the last bits of a distance may differ); the k nearest follow the spec's rule
+exactly (ties to the most recent), whatever order the candidates come in.
+
+``AVAILABLE`` is False where numba is not installed, or where the environment sets
+``ESMC_AGENT_NUMBA=0``; the agent then runs the numpy path (same results). Compiled code is cached
+on disk (``cache=True``), so only the first run on a machine pays the compile time.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+try:
+    if os.environ.get("ESMC_AGENT_NUMBA", "1") == "0":
+        raise ImportError("disabled by ESMC_AGENT_NUMBA=0")
+    import numba
+except ImportError:
+    numba = None
+
+AVAILABLE = numba is not None
+
+#: metric codes of the kernels
+CORRELATION, EUCLIDEAN, EXACT = 0, 1, 2
+METRIC_CODES = {"correlation": CORRELATION, "euclidean": EUCLIDEAN, "exact": EXACT}
+
+
+def _jit(fn):
+    """Compile ``fn`` with numba (cached on disk), or leave it as it is without numba."""
+    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+
+
+@_jit
+def _insert(bd, bc, r, cnt, d, c, k):
+    """Insert candidate (d, c) into row r of the top-k buffers (bd, bc) of shape (rows, k), whose row
+    holds ``cnt`` entries sorted by (d ascending, c descending): c is the candidate's column in time
+    order, so ties go to the most recent. :return: the row's new count.
+    """
+    if cnt == k and (d > bd[r, k - 1] or (d == bd[r, k - 1] and c < bc[r, k - 1])):
+        return cnt
+    pos = cnt if cnt < k else k - 1
+    while pos > 0 and (bd[r, pos - 1] > d or (bd[r, pos - 1] == d and bc[r, pos - 1] < c)):
+        pos -= 1
+    end = cnt if cnt < k else k - 1
+    for i in range(end, pos, -1):
+        bd[r, i] = bd[r, i - 1]
+        bc[r, i] = bc[r, i - 1]
+    bd[r, pos] = d
+    bc[r, pos] = c
+    return cnt + 1 if cnt < k else k
+
+
+@_jit
+def _entry(x, q, metric):
+    """One entry's difference: |x - q|, or (x - q)^2 for euclidean (float32)."""
+    a = x - q
+    return a * a if metric == EUCLIDEAN else abs(a)
+
+
+#: columns per chunk of a scan: each row is streamed over a chunk once, its entries computed once and
+#: added into every sum that uses them, the columns vectorised (sums run in order of entries)
+CHUNK = 512
+
+
+@_jit
+def _can_enter(bd, cnt, r, d, k):
+    """Whether distance d can enter row r of a top-k buffer (before the tie rule looks at columns)."""
+    return cnt[r] < k or d <= bd[r, k - 1]
+
+
+@_jit
+def _sums(X, j0, m, q, S, rows, W, first, offset, n_sums, acc, metric):
+    """acc[g, jj] = sum over entries f < rows[g] of W[first + g, offset + f] * entry f of column j0 + jj,
+    for g < n_sums, in order of f; entry f of a column is |X[S + f] - q[f]| (squared for euclidean).
+    Each row of X is read once, over the chunk, for all the sums."""
+    deepest = 0
+    for g in range(n_sums):
+        deepest = max(deepest, rows[g])
+        acc[g, :m] = 0
+    for f in range(deepest):
+        qf = q[f]
+        xr = X[S + f, j0 : j0 + m]
+        for g in range(n_sums):
+            if f < rows[g]:
+                w = W[first + g, offset + f]
+                a = acc[g]
+                if metric == EUCLIDEAN:
+                    for jj in range(m):
+                        x = xr[jj] - qf
+                        a[jj] += w * (x * x)
+                else:
+                    for jj in range(m):
+                        a[jj] += w * abs(xr[jj] - qf)
+
+
+@_jit
+def _range(keys, key, lo, hi):
+    """The positions lo' .. hi' of [lo, hi) where the (there ascending) ``keys`` equal ``key``."""
+    a, b = lo, hi
+    while a < b:
+        mid = (a + b) // 2
+        if keys[mid] < key:
+            a = mid + 1
+        else:
+            b = mid
+    start = a
+    b = hi
+    while a < b:
+        mid = (a + b) // 2
+        if keys[mid] <= key:
+            a = mid + 1
+        else:
+            b = mid
+    return start, a
+
+
+@_jit
+def _ranges(codes_s, m1s, ccodes, n_moves):
+    """The sorted copy's ranges: lo[v, h] .. hi[v, h] are its columns with next movement v that match
+    the current sequence for history length h (nested in h)."""
+    L = ccodes.size
+    lo = np.zeros((n_moves, L), np.int64)
+    hi = np.zeros((n_moves, L), np.int64)
+    for v in range(n_moves):
+        a, b = _range(m1s, v, 0, m1s.size)
+        for h in range(L):
+            a, b = _range(codes_s[h], ccodes[h], a, b)
+            lo[v, h], hi[v, h] = a, b
+    return lo, hi
+
+
+@_jit
+def _depths(codes, ccodes, lo, hi, j0, m, depth):
+    """depth[jj]: for how many history lengths column j0 + jj matches the current sequence, from the
+    nested ranges lo[h] .. hi[h] (the sorted copy; ``codes`` unused) or, where ``lo`` is empty, from the
+    block's codes. :return: the largest."""
+    L = ccodes.size
+    deepest = 0
+    for jj in range(m):
+        j = j0 + jj
+        d = 0
+        if lo.size:
+            while d < L and lo[d] <= j < hi[d]:
+                d += 1
+        else:
+            while d < L and codes[d, j] == ccodes[d]:
+                d += 1  # a longer sequence cannot match where a shorter one does not
+        depth[jj] = d
+        deepest = max(deepest, d)
+    return deepest
+
+
+@_jit
+def scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, n_moves):
+    """Step 1: the k nearest completed eSMCs of the current context, for every history length h < L.
+
+    The block's first ``orig.size`` columns are read from its sorted copy (Xs, codes_s, orig, m1s; see
+    :mod:`~esmc_agent.layout`), where the matches of each history length are one range per next
+    movement; the rest (the tail) from the block itself, in time order.
+
+    :param X: the block's contexts, (F, capacity) float32; rows S.. hold o(t), o(t-1), ...
+    :param codes: the block's sequence codes, (H + 1, capacity). :param n: used columns.
+    :param q: the current context o(t), o(t-1), ..., float32 ((H + 1) * S,).
+    :param ccodes: the current sequence codes for h = 0 .. L-1. :param S: channels per observation.
+    :param W: float32 weights (L, L * S), row h nonzero over its (h + 1) * S entries.
+    :param k: matches per history length. :param metric: a metric code. :param n_moves: movements.
+    :return: (level, column, distance) of the matches, by level, nearest first (ties: later column);
+        the sorted copy's ranges (lo, hi), each (n_moves, L), from :func:`_ranges`.
+    """
+    L = ccodes.size
+    bd = np.empty((L, k), np.float32)
+    bc = np.empty((L, k), np.int64)
+    cnt = np.zeros(L, np.int64)
+    lo, hi = _ranges(codes_s, m1s, ccodes, n_moves)
+    acc = np.empty((L, CHUNK), np.float32)
+    depth = np.empty(CHUNK, np.int64)
+    rows = np.empty(L, np.int64)
+    none = np.empty(0, np.int64)
+    for v in range(n_moves):  # the sorted copy, one next movement at a time: level h is [lo[v, h], hi[v, h])
+        for j0 in range(lo[v, 0], hi[v, 0], CHUNK):
+            j1 = min(j0 + CHUNK, hi[v, 0])
+            deepest = 0
+            while deepest < L and lo[v, deepest] < j1 and hi[v, deepest] > j0:
+                rows[deepest] = (deepest + 1) * S
+                deepest += 1  # nested ranges: a level that misses the chunk ends it
+            _sums(Xs, j0, j1 - j0, q, S, rows, W, 0, 0, deepest, acc, metric)
+            for h in range(deepest):
+                thr = bd[h, k - 1] if cnt[h] == k else np.float32(np.inf)
+                for jj in range(max(lo[v, h], j0) - j0, min(hi[v, h], j1) - j0):
+                    d = acc[h, jj]
+                    if d <= thr and (metric != EXACT or d == 0):
+                        cnt[h] = _insert(bd, bc, h, cnt[h], d, orig[j0 + jj], k)
+                        if cnt[h] == k:
+                            thr = bd[h, k - 1]
+    for j0 in range(orig.size, n, CHUNK):  # the tail, in time order
+        m = min(CHUNK, n - j0)
+        deepest = _depths(codes, ccodes, none, none, j0, m, depth)
+        for h in range(deepest):
+            rows[h] = (h + 1) * S
+        _sums(X, j0, m, q, S, rows, W, 0, 0, deepest, acc, metric)
+        for h in range(deepest):
+            for jj in range(m):
+                d = acc[h, jj]
+                if depth[jj] > h and (metric != EXACT or d == 0) and _can_enter(bd, cnt, h, d, k):
+                    cnt[h] = _insert(bd, bc, h, cnt[h], d, j0 + jj, k)
+    total = cnt.sum()
+    level = np.empty(total, np.int64)
+    col = np.empty(total, np.int64)
+    dist = np.empty(total, np.float32)
+    i = 0
+    for h in range(L):
+        for r in range(cnt[h]):
+            level[i], col[i], dist[i] = h, bc[h, r], bd[h, r]
+            i += 1
+    return level, col, dist, lo, hi
+
+
+@_jit
+def branches(level, col, m1, n_moves):
+    """Longest context wins: the history length hstar[a] that predicts each first movement a, and the
+    branches (similar eSMCs of that length), in step-1 order.
+
+    :return: (hstar (-1: not predicted), branch columns, their first movements).
+    """
+    hstar = np.full(n_moves, -1, np.int64)
+    for i in range(level.size):
+        a = m1[col[i]]
+        if level[i] > hstar[a]:
+            hstar[a] = level[i]
+    nb = 0
+    for i in range(level.size):
+        if level[i] == hstar[m1[col[i]]]:
+            nb += 1
+    q = np.empty(nb, np.int64)
+    qa = np.empty(nb, np.int64)
+    nb = 0
+    for i in range(level.size):
+        a = m1[col[i]]
+        if level[i] == hstar[a]:
+            q[nb], qa[nb] = col[i], a
+            nb += 1
+    return hstar, q, qa
+
+
+@_jit
+def _worst(bd, cnt, members, nm, k):
+    """The largest k-th distance over a group's branches (inf while one has fewer than k)."""
+    worst = np.float32(-1.0)
+    for r in range(nm):
+        i = members[r]
+        if cnt[i] < k:
+            return np.float32(np.inf)
+        worst = max(worst, bd[i, k - 1])
+    return worst
+
+
+@_jit
+def _one_step_parts(X, j0, m, S, W0g, Qws, nm, out, metric):
+    """out[r, jj] = the one-step part of column j0 + jj for branch r: the sum over channels s, in order,
+    of |w0 o_s(t + 1) - w0 o1_s| (squared for euclidean), as ``sum(0)`` of the numpy path."""
+    out[:nm, :m] = 0
+    for s in range(S):
+        xr = X[s, j0 : j0 + m]
+        w = W0g[s]
+        for r in range(nm):
+            qs = Qws[r, s]
+            o = out[r]
+            if metric == EUCLIDEAN:
+                for jj in range(m):
+                    x = xr[jj] * w - qs
+                    o[jj] += x * x
+            else:
+                for jj in range(m):
+                    o[jj] += abs(xr[jj] * w - qs)
+
+
+@_jit
+def chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0,
+                    Qcol, qa, k, metric):
+    """Step 2 for the groups of history length h >= 1: the k nearest successors of every branch.
+
+    A candidate c of group (a, h) is a completed eSMC of (m(t), ..., m(t-h+1)) whose next movement is a
+    and whose successor is completed; its distance to a branch's chained context is the shared part C
+    (the current context against c over h steps, weights of taus 1..h of (a, m(t), ..., m(t-h+1))) plus
+    the one-step part |w0 o(t_c + 1) - w0 o1|. Candidates come from the sorted copy's range
+    lo[a, h - 1] .. hi[a, h - 1] (from :func:`scan_block`) and from the block's tail; those whose C
+    exceeds every branch's k-th distance are skipped (D >= C: exact pruning).
+
+    :param hstar: the history length of each first movement's branches (groups: those >= 1).
+    :param W2: the weights, float32 (n_moves, L, (H + 1) * S): [a, h] those of (a, m(t), ..., m(t-h+1)).
+    :param W0: the one-step factors, float32 (n_moves, L, S) (sqrt of the weights for euclidean).
+    :param Qcol: each branch's column (its o1 is X[:S, Qcol]). :param qa: each branch's first movement.
+    :return: (branch, m2, u2) of every match, by branch, nearest first.
+    """
+    nb = Qcol.size
+    bd = np.empty((nb, k), np.float32)
+    bc = np.empty((nb, k), np.int64)
+    cnt = np.zeros(nb, np.int64)
+    acc = np.empty((1, CHUNK), np.float32)
+    depth = np.empty(CHUNK, np.int64)
+    rows = np.empty(1, np.int64)
+    none = np.empty(0, np.int64)
+    ok = np.empty(CHUNK, np.bool_)
+    for a in range(hstar.size):
+        h = hstar[a]
+        if h < 1:
+            continue
+        members = np.empty(nb, np.int64)
+        nm = 0
+        for i in range(nb):
+            if qa[i] == a:
+                members[nm] = i
+                nm += 1
+        Qws = np.empty((nm, S), np.float32)
+        for r in range(nm):
+            for s in range(S):
+                Qws[r, s] = X[s, Qcol[members[r]]] * W0[a, h, s]
+        Wg = W2[a, h : h + 1]
+        W0g = W0[a, h]
+        rows[0] = h * S
+        worst = np.float32(np.inf)  # skip C above it
+        part_d = np.empty((nm, CHUNK), np.float32)
+        for part in range(2):  # the sorted copy's range, then the tail
+            tail = part == 1
+            Xp, m2p = (X, m2) if tail else (Xs, m2s)
+            start, end = (orig.size, n) if tail else (lo[a, h - 1], hi[a, h - 1])
+            for j0 in range(start, end, CHUNK):
+                m = min(CHUNK, end - j0)
+                if tail:
+                    _depths(codes, ccodes, none, none, j0, m, depth)
+                _sums(Xp, j0, m, q, S, rows, Wg, 0, S, 1, acc, metric)
+                n_ok = 0
+                for jj in range(m):
+                    j = j0 + jj
+                    C = acc[0, jj]
+                    ok[jj] = not (m2p[j] < 0 or C > worst or (metric == EXACT and C != 0)
+                                  or (tail and (m1[j] != a or depth[jj] < h)))
+                    n_ok += ok[jj]
+                if n_ok == 0:
+                    continue
+                _one_step_parts(Xp, j0, m, S, W0g, Qws, nm, part_d, metric)
+                for r in range(nm):
+                    i = members[r]
+                    thr = bd[i, k - 1] if cnt[i] == k else np.float32(np.inf)
+                    for jj in range(m):
+                        if ok[jj]:
+                            d = acc[0, jj] + part_d[r, jj]
+                            if d <= thr and (metric != EXACT or d == 0):
+                                cnt[i] = _insert(bd, bc, i, cnt[i], d, j0 + jj if tail else orig[j0 + jj], k)
+                                if cnt[i] == k:
+                                    thr = bd[i, k - 1]
+                if metric != EXACT:
+                    worst = _worst(bd, cnt, members, nm, k)
+    total = cnt.sum()
+    qi = np.empty(total, np.int64)
+    mm = np.empty(total, np.int64)
+    uu = np.empty(total, np.float64)
+    j = 0
+    for i in range(nb):
+        for r in range(cnt[i]):
+            c = bc[i, r]
+            qi[j], mm[j], uu[j] = i, m2[c], u2[c]
+            j += 1
+    return qi, mm, uu
+
+
+@_jit
+def one_step_matches(X, codes0, m1, u1, n, S, w0, Q, k, metric):
+    """Step 2 for a group of history length 0: the k nearest eSMCs of block a to each branch's o1.
+
+    :param X, codes0, m1, u1, n: block a (its contexts, level-0 codes, completions, used columns).
+    :param w0: the weights of sequence (a), float32 (S,). :param Q: the branches' o1, float32 (nq, S).
+    :return: (row of Q, m2, u2) of every match, by row, nearest first.
+    """
+    nq = Q.shape[0]
+    bd = np.empty((nq, k), np.float32)
+    bc = np.empty((nq, k), np.int64)
+    cnt = np.zeros(nq, np.int64)
+    acc = np.empty((nq, CHUNK), np.float32)
+    for j0 in range(0, n, CHUNK):
+        m = min(CHUNK, n - j0)
+        acc[:, :m] = 0
+        for s in range(S):  # o(t) of each column, row by row, for all the branches
+            xr = X[S + s, j0 : j0 + m]
+            w = w0[s]
+            for r in range(nq):
+                qs = Q[r, s]
+                a = acc[r]
+                if metric == EUCLIDEAN:
+                    for jj in range(m):
+                        x = xr[jj] - qs
+                        a[jj] += w * (x * x)
+                else:
+                    for jj in range(m):
+                        a[jj] += w * abs(xr[jj] - qs)
+        for r in range(nq):
+            for jj in range(m):
+                d = acc[r, jj]
+                if codes0[j0 + jj] >= 0 and (metric != EXACT or d == 0) and _can_enter(bd, cnt, r, d, k):
+                    cnt[r] = _insert(bd, bc, r, cnt[r], d, j0 + jj, k)
+    total = cnt.sum()
+    qi = np.empty(total, np.int64)
+    mm = np.empty(total, np.int64)
+    uu = np.empty(total, np.float64)
+    j = 0
+    for r in range(nq):
+        for i in range(cnt[r]):
+            c = bc[r, i]
+            qi[j], mm[j], uu[j] = r, m1[c], u1[c]
+            j += 1
+    return qi, mm, uu
+
+
+@_jit
+def plan_values(qa, u1, T, qi, m2, u2, base):
+    """The candidate plans and their values: the mean over the branches that produce each.
+
+    Plans of length 1 (branches without a step-2 match, worth u1 * T) come first, then the matches in
+    the given order; each plan's sum runs in that order (as ``np.bincount`` does).
+
+    :return: (plan codes first * base + second + 1, ascending; their values).
+    """
+    nb = qa.size
+    size = base * base + 1
+    sums = np.zeros(size, np.float64)
+    counts = np.zeros(size, np.int64)
+    matched = np.zeros(nb, np.bool_)
+    for j in range(qi.size):
+        matched[qi[j]] = True
+    for i in range(nb):
+        if not matched[i]:
+            code = qa[i] * base
+            sums[code] += u1[i] * T
+            counts[code] += 1
+    for j in range(qi.size):
+        i = qi[j]
+        code = qa[i] * base + m2[j] + 1
+        sums[code] += u1[i] + u2[j]
+        counts[code] += 1
+    nu = 0
+    for c in range(size):
+        if counts[c]:
+            nu += 1
+    codes = np.empty(nu, np.int64)
+    values = np.empty(nu, np.float64)
+    nu = 0
+    for c in range(size):
+        if counts[c]:
+            codes[nu], values[nu] = c, sums[c] / counts[c]
+            nu += 1
+    return codes, values
+
+
+@_jit
+def window_update(rows, x32, u, ref_x, ref_u, X, u0, ring, pos, count, S3, U2, fresh, col, W):
+    """Add one step's context to the windows of its sequences; drop the oldest where a window is full.
+
+    :param rows: the window rows of the step's sequences, row h for history length h.
+    :param x32: the context o(t), ..., o(t-H), float32 ((H + 1) * S,). :param u: u(t).
+    :param ref_x, ref_u: the shift of observations and utility. :param X, u0: the block's contexts
+        (rows S..) and utilities, where the dropped contexts are. :param col: the step's column there.
+    :return: the rows whose write position wrapped (their sums are recomputed from the window).
+    """
+    S = ref_x.size
+    Hp1 = x32.size // S
+    wrapped = np.empty(rows.size, np.int64)
+    nw = 0
+    for h in range(rows.size):
+        row = rows[h]
+        p = pos[row]
+        full = count[row] == W
+        uh = u - ref_u
+        uo = 0.0
+        oc = ring[row, p]
+        if full:
+            uo = u0[oc] - ref_u
+        for tau in range(Hp1):
+            lower = 1.0 if tau <= h else 0.0
+            for s in range(S):
+                x = (np.float64(x32[tau * S + s]) - ref_x[s]) * lower
+                xo = 0.0
+                if full:
+                    xo = (np.float64(X[S + tau * S + s, oc]) - ref_x[s]) * lower
+                S3[row, 0, tau, s] += x - xo
+                S3[row, 1, tau, s] += x * x - xo * xo
+                S3[row, 2, tau, s] += x * uh - xo * uo
+        U2[row, 0] += uh - uo
+        U2[row, 1] += uh * uh - uo * uo
+        ring[row, p] = col
+        p = (p + 1) % W
+        pos[row] = p
+        count[row] = min(count[row] + 1, W)
+        fresh[row] = False
+        if p == 0:
+            wrapped[nw] = row
+            nw += 1
+    return wrapped[:nw]
+
+
+@_jit
+def _abs_r_row(row, count, U2, S3, zero_variance, out):
+    """|r| of one window row into ``out[row]`` (the formula of :mod:`~esmc_agent.correlations`)."""
+    n = np.float64(count[row])
+    su, suu = U2[row, 0], U2[row, 1]
+    vu = n * suu - su * su
+    zu = vu <= zero_variance * n * suu
+    for tau in range(S3.shape[2]):
+        for s in range(S3.shape[3]):
+            sx, sxx, sxu = S3[row, 0, tau, s], S3[row, 1, tau, s], S3[row, 2, tau, s]
+            vx = n * sxx - sx * sx
+            cov = n * sxu - sx * su
+            if zu or vx <= zero_variance * n * sxx:
+                r = 0.0
+            else:
+                r = cov / np.sqrt(vx * vu)
+                r = min(max(r, -1.0), 1.0)
+            if n < 3:
+                r = 1.0
+            out[row, tau, s] = abs(r)
+
+
+@_jit
+def abs_r_rows(rows, count, U2, S3, zero_variance, out):
+    """|r| of the given window rows into ``out[row]``."""
+    for row in rows:
+        _abs_r_row(row, count, U2, S3, zero_variance, out)
+
+
+@_jit
+def sequence_weights(rows, levels, count, U2, S3, fresh, abs_r, inv_range, metric, zero_variance, out):
+    """The distance weights of sequences (their window rows, -1 for an unseen one) at history lengths
+    ``levels``, as ``matching.weights(...) * (tau <= h)``: float32 into out (n, H + 1, S). For
+    correlation, |r| of a row whose window changed is recomputed into the cache ``abs_r`` first."""
+    for i in range(rows.size):
+        row, h = rows[i], levels[i]
+        if metric == CORRELATION and row >= 0 and not fresh[row]:
+            _abs_r_row(row, count, U2, S3, zero_variance, abs_r)
+            fresh[row] = True
+        for tau in range(out.shape[1]):
+            for s in range(out.shape[2]):
+                if tau > h:
+                    out[i, tau, s] = 0
+                elif metric == CORRELATION:
+                    out[i, tau, s] = np.float32((abs_r[row, tau, s] if row >= 0 else 1.0) * inv_range[s])
+                elif metric == EUCLIDEAN:
+                    out[i, tau, s] = np.float32(inv_range[s] * inv_range[s])
+                else:
+                    out[i, tau, s] = 1

@@ -1,0 +1,135 @@
+"""The compiled kernels (numba) against the numpy path: the same predictions, correlations, actions and
+memory; the sorted copy of a block; and the numpy path where numba is absent or switched off."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from test_esmc_envs import RandomEnv
+
+from esmc_agent import ESMCAgent, kernels
+from esmc_agent.correlations import CorrelationWindows
+from esmc_agent.layout import MIN_TAIL, SortedBlock
+from esmc_agent.memory import Block
+
+needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed (or ESMC_AGENT_NUMBA=0)")
+
+
+def use_numpy(agent: ESMCAgent) -> ESMCAgent:
+    agent._planner.compiled = agent._windows.compiled = False
+    return agent
+
+
+def same_prediction(p1, p2) -> bool:
+    if p1 is None or p2 is None:
+        return p1 is None and p2 is None
+    return (np.array_equal(p1.first, p2.first) and np.array_equal(p1.second, p2.second)
+            and np.array_equal(p1.values, p2.values) and p1.level == p2.level and p1.n_similar == p2.n_similar
+            and p1.u_estimate == p2.u_estimate
+            # BLAS sums the numpy path's distances in its own order: the last bits of a float32 may differ
+            and p1.max_distance == pytest.approx(p2.max_distance, rel=1e-5, abs=1e-7))
+
+
+@needs_numba
+@pytest.mark.parametrize("metric,levels,T", [("correlation", 0, 2), ("euclidean", 4, 2), ("exact", 2, 2),
+                                              ("correlation", 0, 1)])
+def test_compiled_predictions_equal_the_numpy_path(metric, levels, T):
+    """At every step of a run on the numpy path, the compiled planner predicts the same plans and values
+    (bit for bit): with blocks of <= k records early on, sorted copies (> MIN_TAIL records) and tails later."""
+    env = RandomEnv(n_obs=3, n_moves=3, levels=levels, p_end=0.2 if metric == "exact" else 0.03)
+    agent = use_numpy(ESMCAgent(env, metric=metric, history=3, k=4, horizon=T, window=12, seed=1))
+    planner = agent._planner
+    found = []
+
+    def check(a):
+        if not a._ctx.length:
+            return
+        planner.compiled = False
+        p1 = planner.predict(a._ctx)
+        planner.compiled = True
+        p2 = planner.predict(a._ctx)
+        planner.compiled = False
+        assert same_prediction(p1, p2), a.num_timesteps
+        found.append(p1 is not None)
+
+    agent.learn(1600, callback=check)
+    assert sum(found) > 1000
+    assert max(sb.covered for sb in planner._sorted) > MIN_TAIL  # the sorted copies were used
+
+
+@needs_numba
+@pytest.mark.parametrize("metric", ["correlation", "euclidean", "exact"])
+def test_compiled_and_numpy_agents_learn_the_same(metric):
+    env_a, env_b = RandomEnv(n_obs=2, n_moves=3, levels=3), RandomEnv(n_obs=2, n_moves=3, levels=3)
+    a = ESMCAgent(env_a, metric=metric, seed=4).learn(1500)
+    b = use_numpy(ESMCAgent(env_b, metric=metric, seed=4)).learn(1500)
+    la, lb = a.log.as_arrays(), b.log.as_arrays()
+    for key in ("action", "branch", "n_similar", "value", "p_execute", "plan_history", "obs"):
+        np.testing.assert_array_equal(la[key], lb[key], err_msg=key)
+    np.testing.assert_allclose(la["max_distance"], lb["max_distance"], rtol=1e-5)
+    for ba, bb in zip(a.memory.blocks, b.memory.blocks):
+        for name, value in ba.state().items():
+            np.testing.assert_array_equal(value, bb.state()[name], err_msg=name)
+    for name, value in a._windows.state().items():  # the window sums, bit for bit
+        np.testing.assert_array_equal(value, b._windows.state()[name], err_msg=name)
+
+
+@needs_numba
+def test_compiled_correlations_are_bit_identical():
+    rng = np.random.default_rng(0)
+    S, H, W = 3, 2, 5
+    block = Block(S, H)
+    wins = [CorrelationWindows(S, H, W), CorrelationWindows(S, H, W)]
+    wins[1].compiled = False
+    for t in range(60):
+        col = block.append(rng.normal(size=(H + 1) * S).astype(np.float32), float(rng.normal()), t)
+        codes = [1, 1 + 4 * int(rng.integers(1, 3)), 7 + 16 * int(rng.integers(1, 3))][: 1 + t % 3]
+        for w in wins:
+            w.update(codes, block, col)
+    for name in ("U2", "S3", "count", "pos", "ring"):
+        np.testing.assert_array_equal(getattr(wins[0], name), getattr(wins[1], name), err_msg=name)
+    codes = list(wins[0].rows)
+    np.testing.assert_array_equal(wins[0].abs_r(codes), wins[1].abs_r(codes))
+
+
+def test_sorted_block_ranges_and_rebuild():
+    """The copy holds the final records ordered by (m1, codes), each with its block column, and is
+    rebuilt once the tail is long, or when the block is replaced."""
+    rng = np.random.default_rng(1)
+    S, H = 2, 1
+    block = Block(S, H)
+    n = MIN_TAIL + 40
+    for t in range(n):
+        col = block.append(rng.random((H + 1) * S).astype(np.float32), 0.0, t)
+        block.codes[:, col] = [1, 1 + 3 * int(rng.integers(1, 3))]
+        block.m1[col] = rng.integers(0, 2)
+    sb = SortedBlock(S, H)
+    sb.refresh(block, t_final=n - 3)
+    assert sb.covered == n - 2  # the last two records are not final yet
+    key = np.lexsort(tuple(sb.codes[::-1]) + (sb.m1,))
+    assert (key == np.arange(sb.covered)).all()  # already in (m1, codes[0], codes[1]) order
+    np.testing.assert_array_equal(sb.X, block.X[:, sb.orig])
+    np.testing.assert_array_equal(np.sort(sb.orig), np.arange(sb.covered))
+    block.t[:] += 1000  # "replaced": the copy notices and starts over
+    sb.refresh(block, t_final=n + 1000)
+    assert sb.covered == n
+    small = Block(S, H)  # replaced by a smaller block: no copy until it has MIN_TAIL records
+    small.append(np.zeros((H + 1) * S, np.float32), 0.0, 0)
+    sb.refresh(small, t_final=0)
+    assert sb.covered == 0 and sb.X.shape[1] == 0 and sb.m1.size == 0
+
+
+def test_numpy_path_without_numba():
+    """ESMC_AGENT_NUMBA=0 runs the numpy path: kernels report unavailable and the agent still learns."""
+    code = ("from esmc_agent import kernels, ESMCAgent; import sys; sys.path.insert(0, 'tests');"
+            "from test_esmc_envs import RandomEnv; assert not kernels.AVAILABLE;"
+            "a = ESMCAgent(RandomEnv(), seed=0).learn(300); assert not a._planner.compiled; print(len(a.log))")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, env={**os.environ, "ESMC_AGENT_NUMBA": "0"},
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "300"

@@ -239,6 +239,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self._control = np.zeros((1, self.frame_skip, self.model.nu))
         self._state = np.zeros(mujoco.mj_stateSize(self.model, _STATE_SPEC))
         self._sensordata = np.zeros((1, self.frame_skip, self.model.nsensordata))
+        self._warmstart = np.zeros((1, self.model.nv))
         self._check_sensor_layout()
         # 10 Hz samples in observation order; row 0 is the last sample of the previous epoch
         self._samples = np.zeros((self.n_samples + 1, 16))
@@ -345,12 +346,13 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         steps, the sensordata order of the MJCF being the observation order.
         """
         mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
+        self._warmstart[0] = self.data.qacc_warmstart
         self._rollout.rollout(
             [self.model],
             [self.data],
             self._state[None],
             self._control[:, :nstep],
-            initial_warmstart=self.data.qacc_warmstart[None].copy(),
+            initial_warmstart=self._warmstart,
             state=None,  # only the sensors are needed
             sensordata=self._sensordata[:, :nstep],
             skip_checks=True,
@@ -383,7 +385,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         return {
             "x_position": float(q[0]),
             "y_position": float(q[1]),
-            "yaw": float(2.0 * math.atan2(q[6], q[3])),
+            # heading in (-pi, pi] from the quaternion (w, x, y, z) = q[3:7]
+            "yaw": math.atan2(2.0 * (q[3] * q[6] + q[4] * q[5]), 1.0 - 2.0 * (q[5] * q[5] + q[6] * q[6])),
         }
 
     # ------------------------------------------------------------------ validation

@@ -167,8 +167,8 @@ class SensorFailure(gym.Wrapper):
         return self.start <= self.elapsed < self.end
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
+        if seed is not None:  # a stream of its own, apart from the env's (seeded with the same seed)
+            self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x5F41,)))
         if self.per_episode:
             self.elapsed = 0.0
         obs, info = self.env.reset(seed=seed, options=options)

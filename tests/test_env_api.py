@@ -1,5 +1,6 @@
 """RobotinoBox-v0 against the Gymnasium and SB3 contracts, and its handling of bad input."""
 
+import math
 import multiprocessing as mp
 import pickle
 import warnings
@@ -206,3 +207,14 @@ def test_rgb_array_frame_is_not_blank():
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 10  # a blank or single-colour frame has std 0
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 50
+
+
+def test_yaw_is_wrapped_to_pi(env):
+    # the quaternion of a heading near +-pi has w near 0; 2 atan2(z, w) would leave (-pi, pi]
+    for yaw in (3.1, -3.1, math.pi):
+        _, info = env.reset(seed=0, options={"pose": (0.0, 0.0, yaw)})
+        assert -math.pi < info["yaw"] <= math.pi
+        assert math.cos(info["yaw"] - yaw) == pytest.approx(1.0)
+    env.reset(seed=0, options={"pose": (0.0, 0.0, 3.1)})
+    env.data.qpos[3:7] *= -1.0  # the same rotation, the other sign
+    assert env._pose_info()["yaw"] == pytest.approx(3.1)

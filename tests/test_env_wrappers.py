@@ -122,3 +122,14 @@ def test_sensor_failure_clock_in_simulated_seconds():
     assert env.elapsed == pytest.approx(3.0)
     env.reset(seed=0)
     assert env.elapsed == pytest.approx(3.0)  # the clock runs across resets by default
+
+
+def test_failure_values_do_not_reuse_the_env_noise_stream():
+    """The wrapper seeds its own stream: its values are not the env generator's draws for the same seed."""
+    env = SensorFailure(RobotinoBoxEnv(), "IR1", start=0.0, end=10.0)
+    env.reset(seed=1_000_000)
+    own = env._rng.random(3)
+    from gymnasium.utils import seeding
+
+    shared = seeding.np_random(1_000_000)[0].random(3)
+    assert not np.allclose(own, shared)

@@ -179,7 +179,9 @@ def build_fig7(args: PaperArgs) -> dict[str, Any]:
         base = load_data(run.base, args.out)["epochs"]
         tail = min(window, run.train_steps)  # the trailing window starts on the training's last epochs
         joined = {k: np.concatenate([base[k][len(base[k]) - tail:], d["epochs"][k]]) for k in base}
-        series.append((A.behaviour(joined), tail))
+        beh = A.behaviour(joined)
+        beh["turning_rate"][tail] = np.nan  # the failure run's first epoch starts a new episode: no turn
+        series.append((beh, tail))
         traces.append(d["trace"])
         out["starts"].append(d["start"])
     rec_epoch = traces[0]["epoch"]
@@ -196,7 +198,8 @@ def build_fig7(args: PaperArgs) -> dict[str, Any]:
             labels = list(FIG7_SEQUENCES) if label == "all forward" else [label]
             per_phase = {}
             for ph, (lo, hi) in phases.items():
-                sel = (rec_epoch >= lo) & (rec_epoch < hi) if hi > lo else np.zeros_like(rec_epoch, bool)
+                # a record at epoch e was taken after steps 0..e-1: it belongs to [lo, hi) when lo < e <= hi
+                sel = (rec_epoch > lo) & (rec_epoch <= hi) if hi > lo else np.zeros_like(rec_epoch, bool)
                 vals = [float(np.mean([A.mean_abs_tau(t, ch, lb)[sel].mean() for lb in labels])) if sel.any()
                         else float("nan") for t in traces]
                 per_phase[ph] = A.mean_ci(vals)

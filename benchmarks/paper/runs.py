@@ -154,6 +154,9 @@ def load_record(run: Run, out: Path) -> dict[str, Any] | None:
         return None
     if not record.get("complete") or record.get("config") != run.config():
         return None
+    made_by = {k: v.get("sha256") for k, v in (record.get("code") or {}).items()}
+    if made_by != {k: v["sha256"] for k, v in code_fingerprint().items()}:  # made by other code: rerun
+        return None
     if not all(p.exists() for p in f.values()):
         return None
     with open(f["csv"]) as fh:

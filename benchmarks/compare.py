@@ -43,7 +43,6 @@ import io
 import json
 import multiprocessing
 import os
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
@@ -55,7 +54,7 @@ import numpy as np
 from benchmarks import stats
 from benchmarks.baselines import (RandomAgent, StepMetrics, evaluate, load_hyperparams, make_env, make_sb3,
                                   online_metrics_callback, sb3_kwargs)
-from benchmarks.common import library_versions, write_json
+from benchmarks.common import library_versions, read_csv, save_figure, write_json, write_text
 
 AGENTS = ("esmc", "esmc-euclidean", "esmc-exact", "ppo", "dqn", "random")
 ESMC_METRICS = {"esmc": "correlation", "esmc-euclidean": "euclidean", "esmc-exact": "exact"}
@@ -212,26 +211,14 @@ def _write_csv(path: Path, curve: dict[str, np.ndarray]) -> None:
     buf = io.StringIO()
     np.savetxt(buf, np.column_stack([curve[c] for c in CSV_COLUMNS]), delimiter=",",
                header=",".join(CSV_COLUMNS), comments="", fmt=["%d"] + ["%.6g"] * len(METRICS))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(buf.getvalue())
-    os.replace(tmp, path)
-
-
-def read_curve(path: Path) -> dict[str, np.ndarray]:
-    """:return: the columns of a run's curve CSV."""
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: data[:, i] for i, name in enumerate(header)}
+    write_text(path, buf.getvalue())
 
 
 def load_record(path: Path, spec: RunSpec | None = None) -> dict[str, Any] | None:
     """A run's record if its files are complete (and, given ``spec``, made with the same config)."""
     try:
         record = json.loads(path.read_text())
-        curve = read_curve(path.with_suffix(".csv"))
+        curve = read_csv(path.with_suffix(".csv"))
     except (OSError, ValueError):
         return None
     if not record.get("complete") or set(curve) != set(CSV_COLUMNS):
@@ -413,11 +400,8 @@ def plot(s: dict[str, Any], path: Path) -> None:
     fig.suptitle(f"{s['env_id']}: while learning, trailing {s['window']:,}-step means; IQM over seeds, 95 % band",
                  fontsize=10)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def write_report(records: list[dict[str, Any]], args: CompareArgs) -> dict[str, Any]:
@@ -425,10 +409,7 @@ def write_report(records: list[dict[str, Any]], args: CompareArgs) -> dict[str, 
     summary = summarise(records, args)
     write_json(out / "summary.json", summary)
     write_json(out / "versions.json", summary["versions"])
-    md = out / "results.md"
-    tmp = md.with_suffix(".md.tmp")
-    tmp.write_text(results_markdown(summary))
-    os.replace(tmp, md)
+    md = write_text(out / "results.md", results_markdown(summary))
     plot(summary, out / "curves.png")
     print_table(summary)
     print(f"\nwrote {md}, {out / 'curves.png'}, {out / 'summary.json'}, {out / 'runs'}/")

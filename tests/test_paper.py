@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from benchmarks.paper import analysis, cli, config
-from benchmarks.paper.runs import BaseRun, FailureRun, files, read_csv
+from benchmarks.common import read_csv
+from benchmarks.paper.runs import BaseRun, FailureRun, files
 
 SEEDS = config.QUICK["seeds"]
 STEPS = int(config.QUICK["minutes"] * config.STEPS_PER_MIN)

@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import time
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from benchmarks.common import library_versions, write_json
+from benchmarks.common import library_versions, write_json, write_text
 from benchmarks.paper import experiments as E
 from benchmarks.paper.config import FIGURES, QUICK, STEPS_PER_MIN, PaperArgs
 from benchmarks.paper.figures import PLOT
@@ -186,7 +185,5 @@ def write_claims(out: Path) -> dict[str, Any]:
     md += ["", "## Versions", ""] + [f"- {k}: {v}" for k, v in versions.items()]
     payload = {"claims": claims, "versions": versions, "figures": list(figs)}
     write_json(out / "claims.json", _finite(payload))
-    tmp = out / "claims.md.tmp"
-    tmp.write_text("\n".join(md) + "\n")
-    os.replace(tmp, out / "claims.md")
+    write_text(out / "claims.md", "\n".join(md) + "\n")
     return payload

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from benchmarks.common import save_figure
 from benchmarks.paper.analysis import PANEL_LABELS, PANELS
 from benchmarks.paper.config import STEPS_PER_MIN
 
@@ -27,11 +27,8 @@ def _plt():
 
 
 def _save(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    save_figure(fig, path)
     _plt().close(fig)
-    os.replace(tmp, path)
 
 
 def _panels(axes, curves: dict[str, Any], keys: list[str], shade: tuple[float, float] | None = None,

@@ -5,17 +5,15 @@ from __future__ import annotations
 import io
 import json
 import multiprocessing
-import os
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from benchmarks.common import library_versions, write_json
+from benchmarks.common import atomic_write, library_versions, read_csv, write_json
 from benchmarks.paper.config import ENV_ID, EPOCH_S, FAILING, FIG7_SEQUENCES, SAVED_SEQUENCES, STEPS_PER_MIN
 
 #: per-epoch columns of a run's CSV, before the 16 channels (ints first)
@@ -104,19 +102,6 @@ def code_fingerprint() -> dict[str, dict[str, str]]:
 
 
 # ------------------------------------------------------------------------------------------ files
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def write_csv(path: Path, columns: dict[str, np.ndarray], int_columns: tuple[str, ...] = ()) -> None:
     """A CSV with a header line, atomically; ints as %d, floats with 9 significant digits (float32 exact)."""
     names = list(columns)
@@ -124,15 +109,7 @@ def write_csv(path: Path, columns: dict[str, np.ndarray], int_columns: tuple[str
     fmt = ["%d" if c in int_columns else "%.9g" for c in names]
     buf = io.StringIO()
     np.savetxt(buf, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
-    _atomic_write(path, lambda p: p.write_text(buf.getvalue()))
-
-
-def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """:return: the columns of a CSV written by :func:`write_csv`."""
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: data[:, i] for i, name in enumerate(header)}
+    atomic_write(path, lambda p: p.write_text(buf.getvalue()))
 
 
 def files(run: Run, out: Path) -> dict[str, Path]:
@@ -242,7 +219,7 @@ def run_base(run: BaseRun, out: str, progress: bool = False) -> dict[str, Any]:
     f = files(run, Path(out))
     write_csv(f["csv"], _epoch_columns(log, agent.channel_names, slice(None)), INT_COLUMNS)
     if "agent" in f:
-        _atomic_write(f["agent"], lambda p: agent.save(str(p)))
+        atomic_write(f["agent"], lambda p: agent.save(str(p)))
     record = {
         "complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
         "code": code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.steps / wall, "channel_names": list(agent.channel_names),

@@ -288,6 +288,22 @@ def _one_step_parts(X, j0, m, S, W0g, Qws, nm, out, metric):
 
 
 @_jit
+def _gather(cnt, bc, moves, utils):
+    """Flatten per-row top-k lists: (row, moves[c], utils[c]) for each kept column c, by row, nearest first."""
+    total = cnt.sum()
+    qi = np.empty(total, np.int64)
+    mm = np.empty(total, np.int64)
+    uu = np.empty(total, np.float64)
+    j = 0
+    for i in range(cnt.shape[0]):
+        for r in range(cnt[i]):
+            c = bc[i, r]
+            qi[j], mm[j], uu[j] = i, moves[c], utils[c]
+            j += 1
+    return qi, mm, uu
+
+
+@_jit
 def chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0,
                     Qcol, qa, k, metric):
     """Step 2 for the groups of history length h >= 1: the k nearest successors of every branch.
@@ -364,17 +380,7 @@ def chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S
                                     thr = bd[i, k - 1]
                 if metric != EXACT:
                     worst = _worst(bd, cnt, members, nm, k)
-    total = cnt.sum()
-    qi = np.empty(total, np.int64)
-    mm = np.empty(total, np.int64)
-    uu = np.empty(total, np.float64)
-    j = 0
-    for i in range(nb):
-        for r in range(cnt[i]):
-            c = bc[i, r]
-            qi[j], mm[j], uu[j] = i, m2[c], u2[c]
-            j += 1
-    return qi, mm, uu
+    return _gather(cnt, bc, m2, u2)
 
 
 @_jit
@@ -411,17 +417,7 @@ def one_step_matches(X, codes0, m1, u1, n, S, w0, Q, k, metric):
                 d = acc[r, jj]
                 if codes0[j0 + jj] >= 0 and (metric != EXACT or d == 0) and _can_enter(bd, cnt, r, d, k):
                     cnt[r] = _insert(bd, bc, r, cnt[r], d, j0 + jj, k)
-    total = cnt.sum()
-    qi = np.empty(total, np.int64)
-    mm = np.empty(total, np.int64)
-    uu = np.empty(total, np.float64)
-    j = 0
-    for r in range(nq):
-        for i in range(cnt[r]):
-            c = bc[r, i]
-            qi[j], mm[j], uu[j] = r, m1[c], u1[c]
-            j += 1
-    return qi, mm, uu
+    return _gather(cnt, bc, m1, u1)
 
 
 @_jit

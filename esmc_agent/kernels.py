@@ -107,6 +107,31 @@ def _sums(X, j0, m, q, S, rows, W, first, offset, n_sums, acc, metric):
 
 
 @_jit
+def _sums_in(X, j0, starts, ends, q, S, rows, W, n_sums, acc, metric):
+    """As :func:`_sums` (first 0, offset 0), sum g only over the chunk's columns j0 + starts[g] ..
+    j0 + ends[g] - 1 (a level's range of the sorted copy; nested: deeper levels inside)."""
+    deepest = 0
+    for g in range(n_sums):
+        deepest = max(deepest, rows[g])
+        acc[g, starts[g] : ends[g]] = 0
+    for f in range(deepest):
+        qf = q[f]
+        for g in range(n_sums):
+            if f < rows[g]:
+                w = W[g, f]
+                s, e = starts[g], ends[g]
+                a = acc[g, s:e]  # slices: plain indices, so the loops vectorise
+                xr = X[S + f, j0 + s : j0 + e]
+                if metric == EUCLIDEAN:
+                    for jj in range(e - s):
+                        x = xr[jj] - qf
+                        a[jj] += w * (x * x)
+                else:
+                    for jj in range(e - s):
+                        a[jj] += w * abs(xr[jj] - qf)
+
+
+@_jit
 def _range(keys, key, lo, hi):
     """The positions lo' .. hi' of [lo, hi) where the (there ascending) ``keys`` equal ``key``."""
     a, b = lo, hi
@@ -188,6 +213,8 @@ def scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, 
     acc = np.empty((L, CHUNK), np.float32)
     depth = np.empty(CHUNK, np.int64)
     rows = np.empty(L, np.int64)
+    starts = np.empty(L, np.int64)
+    ends = np.empty(L, np.int64)
     none = np.empty(0, np.int64)
     for v in range(n_moves):  # the sorted copy, one next movement at a time: level h is [lo[v, h], hi[v, h])
         for j0 in range(lo[v, 0], hi[v, 0], CHUNK):
@@ -195,11 +222,13 @@ def scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, 
             deepest = 0
             while deepest < L and lo[v, deepest] < j1 and hi[v, deepest] > j0:
                 rows[deepest] = (deepest + 1) * S
+                starts[deepest] = max(lo[v, deepest], j0) - j0
+                ends[deepest] = min(hi[v, deepest], j1) - j0
                 deepest += 1  # nested ranges: a level that misses the chunk ends it
-            _sums(Xs, j0, j1 - j0, q, S, rows, W, 0, 0, deepest, acc, metric)
+            _sums_in(Xs, j0, starts, ends, q, S, rows, W, deepest, acc, metric)
             for h in range(deepest):
                 thr = bd[h, k - 1] if cnt[h] == k else np.float32(np.inf)
-                for jj in range(max(lo[v, h], j0) - j0, min(hi[v, h], j1) - j0):
+                for jj in range(starts[h], ends[h]):
                     d = acc[h, jj]
                     if d <= thr and (metric != EXACT or d == 0):
                         cnt[h] = _insert(bd, bc, h, cnt[h], d, orig[j0 + jj], k)

@@ -62,6 +62,31 @@ def test_compiled_predictions_equal_the_numpy_path(metric, levels, T):
 
 
 @needs_numba
+@pytest.mark.parametrize("metric", ["correlation", "euclidean"])
+def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric):
+    """Blocks whose sorted copies hold several scan chunks (level ranges that start and end inside a
+    chunk): the compiled planner still predicts exactly what the numpy path does."""
+    env = RandomEnv(n_obs=3, n_moves=2, p_end=0.01)
+    agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=2)
+    planner = agent._planner
+    checked = []
+
+    def check(a):
+        if a.num_timesteps < 3000 or a.num_timesteps % 7 or not a._ctx.length:
+            return
+        p_compiled = planner.predict(a._ctx)
+        planner.compiled = False
+        p_numpy = planner.predict(a._ctx)
+        planner.compiled = True
+        assert same_prediction(p_numpy, p_compiled), a.num_timesteps
+        checked.append(p_numpy is not None)
+
+    agent.learn(4200, callback=check)
+    assert sum(checked) > 150
+    assert min(sb.covered for sb in planner._sorted) > 3 * kernels.CHUNK
+
+
+@needs_numba
 @pytest.mark.parametrize("metric", ["correlation", "euclidean", "exact"])
 def test_compiled_and_numpy_agents_learn_the_same(metric):
     env_a, env_b = RandomEnv(n_obs=2, n_moves=3, levels=3), RandomEnv(n_obs=2, n_moves=3, levels=3)

@@ -1,6 +1,6 @@
 """Speed of the eSMC agent: time per step (act + observe) at 1e3 .. 1e6 stored eSMCs, against the env's step.
 
-    python -m benchmarks.speed_agent [--quick] [--out DIR]
+    python -m benchmarks.speed_agent [--quick] [--threads N [N ...]] [--out DIR]
 
 The memory is filled synthetically, by writing records straight into the memory arrays: a template of
 real steps (the correlation agent's own first learning steps in RobotinoBox-v0, so sequences and
@@ -16,6 +16,8 @@ For stable timings set ``OPENBLAS_NUM_THREADS=1`` before numpy is imported (a th
 env for cores on a small machine); the script records the setting. The agent runs its compiled kernels
 where numba is installed (``esmc_agent.kernels``; ``ESMC_AGENT_NUMBA=0`` forces the numpy path); the
 output says which. The template run comes first, so a first run on a machine also compiles them there.
+``--threads 1 2`` times each size with each number of threads (``ESMCAgent.threads``), one after the
+other on the same filled memory; the rows say which.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class AgentSpeedArgs:
     template_steps: int = 2000
     metric: str = "correlation"
     seed: int = 0
+    threads: tuple[int, ...] = (1,)  # ESMCAgent.threads, each timed at every size
 
 
 class StandInEnv(gym.Env):
@@ -185,12 +188,15 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
         agent = ESMCAgent(env, metric=args.metric, seed=args.seed)
         fill(agent, synthetic(tpl, size // (agent.config.history + 1) + 2, env, rng))
         stored = int(agent.memory.total)
-        ta, te = time_steps(agent, env, args)
-        rows.append({"stored_esmcs": stored, "agent_median_ms": 1e3 * float(np.median(ta)),
-                     "agent_p95_ms": 1e3 * float(np.percentile(ta, 95)),
-                     "env_median_ms": 1e3 * float(np.median(te)), "env_p95_ms": 1e3 * float(np.percentile(te, 95)),
-                     "agent_over_env_median": float(np.median(ta) / np.median(te)),
-                     "largest_block": int(max(b.n for b in agent.memory.blocks))})
+        for threads in args.threads:
+            agent.threads = threads
+            ta, te = time_steps(agent, env, args)
+            rows.append({"stored_esmcs": stored, "threads": threads, "agent_median_ms": 1e3 * float(np.median(ta)),
+                         "agent_p95_ms": 1e3 * float(np.percentile(ta, 95)),
+                         "env_median_ms": 1e3 * float(np.median(te)),
+                         "env_p95_ms": 1e3 * float(np.percentile(te, 95)),
+                         "agent_over_env_median": float(np.median(ta) / np.median(te)),
+                         "largest_block": int(max(b.n for b in agent.memory.blocks))})
         del agent
     return {"benchmark": "agent_speed", "env": env_name, "metric": args.metric, "args": asdict(args),
             "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "compiled": kernels.AVAILABLE,
@@ -200,9 +206,13 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions, up to 1e5 stored eSMCs")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1],
+                        help="ESMCAgent.threads to time at every size (default: 1)")
     parser.add_argument("--out", default="results/speed", help="folder for agent_speed.json")
     ns = parser.parse_args(argv)
-    result = run(quick=ns.quick)
+    if min(ns.threads) < 1:
+        parser.error(f"--threads takes numbers >= 1, got {ns.threads}")
+    result = run(quick=ns.quick, args=AgentSpeedArgs(threads=tuple(ns.threads)))
     try:
         from benchmarks.common import library_versions, write_json
 
@@ -213,9 +223,10 @@ def main(argv: list[str] | None = None) -> dict:
     path_name = "compiled kernels (numba)" if result["compiled"] else "numpy path"
     print(f"agent step (act + observe) against the env step, {result['env']}, metric {result['metric']}, "
           f"{path_name}:")
-    print(f"{'stored eSMCs':>13} {'agent median':>13} {'agent p95':>10} {'env median':>11} {'agent/env':>10}")
+    print(f"{'stored eSMCs':>13} {'threads':>7} {'agent median':>13} {'agent p95':>10} {'env median':>11} "
+          f"{'agent/env':>10}")
     for r in result["rows"]:
-        print(f"{r['stored_esmcs']:>13,} {r['agent_median_ms']:>10.3f} ms {r['agent_p95_ms']:>7.3f} ms "
+        print(f"{r['stored_esmcs']:>13,} {r['threads']:>7} {r['agent_median_ms']:>10.3f} ms {r['agent_p95_ms']:>7.3f} ms "
               f"{r['env_median_ms']:>8.3f} ms {r['agent_over_env_median']:>10.1%}")
     if path:
         print(f"written: {path}")

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import acting, persistence
+from . import acting, kernels, persistence
 from .config import ESMCConfig
 from .context import Context
 from .correlations import CorrelationWindows
@@ -76,12 +76,14 @@ class ESMCAgent:
     :param utility_fn: ``utility_fn(reward, info) -> float``; default: the reward is the utility. Code is
         not saved: pass it again to :meth:`load`.
     :param config: all hyperparameters at once (then leave the keyword ones at their defaults).
+    :param threads: threads for the memory scans of each step (see :attr:`threads`); not a
+        hyperparameter: the results are the same for any number.
     """
 
     def __init__(self, env: gym.Env, metric: str = "correlation", history: int = 3, k: int = 10,
                  horizon: int = 2, window: int = 100, exploration: str = "momentum", seed: int | None = None,
                  utility_fn: Callable[[float, dict], float] | None = None,
-                 config: ESMCConfig | None = None) -> None:
+                 config: ESMCConfig | None = None, threads: int = 1) -> None:
         given = dict(metric=metric, history=history, k=k, horizon=horizon, window=window,
                      exploration=exploration, seed=seed)
         if config is None:
@@ -92,6 +94,33 @@ class ESMCAgent:
                     _names(env, "action_names"))
         self.env: gym.Env | None = env
         self.utility_fn = utility_fn
+        self.threads = threads
+
+    @property
+    def threads(self) -> int:
+        """Threads the compiled scans of a step spread their chunks over (default 1; numba's thread pool).
+
+        The predictions, and so every action and the memory, are the same for any number: each thread
+        keeps the k nearest of its share, merged by the same order. More threads pay off for large
+        memories on free cores (measured in ``python -m benchmarks.speed agent --threads N``); with
+        several agents or experiments at once, keep 1. Without numba (the numpy path) it has no effect.
+        Not saved with the agent.
+        """
+        return self._planner.threads
+
+    @threads.setter
+    def threads(self, value: int) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise TypeError(f"threads must be an int, got {type(value).__name__} {value!r}; allowed: 1 or more")
+        value = int(value)
+        if value < 1:
+            raise ValueError(f"threads={value} is too small; allowed: 1 or more")
+        if kernels.AVAILABLE and value > kernels.max_threads():
+            raise ValueError(f"threads={value} is more than numba's thread pool; allowed: 1 .. "
+                             f"{kernels.max_threads()} (NUMBA_NUM_THREADS)")
+        if value > 1:
+            kernels.use_threads(value)
+        self._planner.threads = value
 
     def _setup(self, config: ESMCConfig, obs_space: gym.Space, action_space: gym.Space,
                channel_names: Sequence[str] | None, action_names: Sequence[str] | None) -> None:

@@ -21,6 +21,7 @@ on disk (``cache=True``), so only the first run on a machine pays the compile ti
 from __future__ import annotations
 
 import os
+import types
 
 import numpy as np
 
@@ -41,6 +42,36 @@ METRIC_CODES = {"correlation": CORRELATION, "euclidean": EUCLIDEAN, "exact": EXA
 def _jit(fn):
     """Compile ``fn`` with numba (cached on disk), or leave it as it is without numba."""
     return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+
+
+def _jit_parallel(fn):
+    """As :func:`_jit`, with ``prange`` loops run by numba's thread pool (``numba.set_num_threads``)."""
+    return numba.njit(cache=True, nogil=True, parallel=True)(fn) if AVAILABLE else fn
+
+
+prange = numba.prange if AVAILABLE else range
+
+
+def max_threads() -> int:
+    """:return: the most threads the parallel kernels can use (numba's pool, ``NUMBA_NUM_THREADS``)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def use_threads(n: int) -> None:
+    """Size numba's thread pool for the ``_parallel`` kernels (a process-wide setting; they take at most
+    ``threads`` of it). :param n: 1 .. :func:`max_threads`."""
+    if AVAILABLE and numba.get_num_threads() < n:
+        numba.set_num_threads(n)
+
+
+def _serial_and_parallel(fn):
+    """Two compiled twins of ``fn``: serial (its ``prange`` loops run as ``range``) and parallel. The
+    twin is a copy of the function under another name, so that the two have separate disk caches."""
+    if not AVAILABLE:
+        return fn, fn
+    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel", fn.__defaults__, fn.__closure__)
+    twin.__qualname__, twin.__doc__ = fn.__qualname__ + "_parallel", fn.__doc__
+    return _jit(fn), _jit_parallel(twin)
 
 
 @_jit
@@ -189,7 +220,25 @@ def _depths(codes, ccodes, lo, hi, j0, m, depth):
 
 
 @_jit
-def scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, n_moves):
+def _scan_tasks(lo, hi, n_sorted, n, L, n_moves):
+    """The chunks of a step-1 scan as tasks (movement v or -1 for the tail, first column, end)."""
+    count = 0
+    for v in range(n_moves):
+        count += (hi[v, 0] - lo[v, 0] + CHUNK - 1) // CHUNK
+    count += (n - n_sorted + CHUNK - 1) // CHUNK
+    tasks = np.empty((count, 3), np.int64)
+    i = 0
+    for v in range(n_moves):
+        for j0 in range(lo[v, 0], hi[v, 0], CHUNK):
+            tasks[i, 0], tasks[i, 1], tasks[i, 2] = v, j0, min(j0 + CHUNK, hi[v, 0])
+            i += 1
+    for j0 in range(n_sorted, n, CHUNK):
+        tasks[i, 0], tasks[i, 1], tasks[i, 2] = -1, j0, min(j0 + CHUNK, n)
+        i += 1
+    return tasks
+
+
+def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, n_moves, threads):
     """Step 1: the k nearest completed eSMCs of the current context, for every history length h < L.
 
     The block's first ``orig.size`` columns are read from its sorted copy (Xs, codes_s, orig, m1s; see
@@ -202,49 +251,67 @@ def scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, 
     :param ccodes: the current sequence codes for h = 0 .. L-1. :param S: channels per observation.
     :param W: float32 weights (L, L * S), row h nonzero over its (h + 1) * S entries.
     :param k: matches per history length. :param metric: a metric code. :param n_moves: movements.
+    :param threads: the threads to spread the chunks over (the ``_parallel`` twin; the serial one runs
+        them in order, with 1): each thread keeps its own k nearest per level over a contiguous share of
+        the chunks, merged at the end by the same order (distance, then the later column), so the result
+        does not depend on the number of threads.
     :return: (level, column, distance) of the matches, by level, nearest first (ties: later column);
         the sorted copy's ranges (lo, hi), each (n_moves, L), from :func:`_ranges`.
     """
     L = ccodes.size
+    lo, hi = _ranges(codes_s, m1s, ccodes, n_moves)
+    tasks = _scan_tasks(lo, hi, orig.size, n, L, n_moves)
+    nt = tasks.shape[0]
+    P = max(1, min(threads, nt))  # one contiguous share of the chunks per thread
+    TD = np.empty((P, L, k), np.float32)
+    TC = np.empty((P, L, k), np.int64)
+    TN = np.zeros((P, L), np.int64)
+    for th in prange(P):
+        bd, bc, cnt = TD[th], TC[th], TN[th]
+        acc = np.empty((L, CHUNK), np.float32)
+        rows = np.empty(L, np.int64)
+        starts = np.empty(L, np.int64)
+        ends = np.empty(L, np.int64)
+        depth = np.empty(CHUNK, np.int64)
+        none = np.empty(0, np.int64)
+        for t in range(th * nt // P, (th + 1) * nt // P):
+            v, j0, j1 = tasks[t, 0], tasks[t, 1], tasks[t, 2]
+            m = j1 - j0
+            if v >= 0:  # a chunk of the sorted copy
+                deepest = 0
+                while deepest < L and lo[v, deepest] < j1 and hi[v, deepest] > j0:
+                    rows[deepest] = (deepest + 1) * S
+                    starts[deepest] = max(lo[v, deepest], j0) - j0
+                    ends[deepest] = min(hi[v, deepest], j1) - j0
+                    deepest += 1
+                _sums_in(Xs, j0, starts, ends, q, S, rows, W, deepest, acc, metric)
+                for h in range(deepest):
+                    thr = bd[h, k - 1] if cnt[h] == k else np.float32(np.inf)
+                    for jj in range(starts[h], ends[h]):
+                        d = acc[h, jj]
+                        if d <= thr and (metric != EXACT or d == 0):
+                            cnt[h] = _insert(bd, bc, h, cnt[h], d, orig[j0 + jj], k)
+                            if cnt[h] == k:
+                                thr = bd[h, k - 1]
+            else:  # a chunk of the tail
+                deepest = _depths(codes, ccodes, none, none, j0, m, depth)
+                for h in range(deepest):
+                    rows[h] = (h + 1) * S
+                _sums(X, j0, m, q, S, rows, W, 0, 0, deepest, acc, metric)
+                for h in range(deepest):
+                    for jj in range(m):
+                        d = acc[h, jj]
+                        if depth[jj] > h and (metric != EXACT or d == 0) and _can_enter(bd, cnt, h, d, k):
+                            cnt[h] = _insert(bd, bc, h, cnt[h], d, j0 + jj, k)
     bd = np.empty((L, k), np.float32)
     bc = np.empty((L, k), np.int64)
     cnt = np.zeros(L, np.int64)
-    lo, hi = _ranges(codes_s, m1s, ccodes, n_moves)
-    acc = np.empty((L, CHUNK), np.float32)
-    depth = np.empty(CHUNK, np.int64)
-    rows = np.empty(L, np.int64)
-    starts = np.empty(L, np.int64)
-    ends = np.empty(L, np.int64)
-    none = np.empty(0, np.int64)
-    for v in range(n_moves):  # the sorted copy, one next movement at a time: level h is [lo[v, h], hi[v, h])
-        for j0 in range(lo[v, 0], hi[v, 0], CHUNK):
-            j1 = min(j0 + CHUNK, hi[v, 0])
-            deepest = 0
-            while deepest < L and lo[v, deepest] < j1 and hi[v, deepest] > j0:
-                rows[deepest] = (deepest + 1) * S
-                starts[deepest] = max(lo[v, deepest], j0) - j0
-                ends[deepest] = min(hi[v, deepest], j1) - j0
-                deepest += 1  # nested ranges: a level that misses the chunk ends it
-            _sums_in(Xs, j0, starts, ends, q, S, rows, W, deepest, acc, metric)
-            for h in range(deepest):
-                thr = bd[h, k - 1] if cnt[h] == k else np.float32(np.inf)
-                for jj in range(starts[h], ends[h]):
-                    d = acc[h, jj]
-                    if d <= thr and (metric != EXACT or d == 0):
-                        cnt[h] = _insert(bd, bc, h, cnt[h], d, orig[j0 + jj], k)
-                        if cnt[h] == k:
-                            thr = bd[h, k - 1]
-    for j0 in range(orig.size, n, CHUNK):  # the tail, in time order
-        m = min(CHUNK, n - j0)
-        deepest = _depths(codes, ccodes, none, none, j0, m, depth)
-        for h in range(deepest):
-            rows[h] = (h + 1) * S
-        _sums(X, j0, m, q, S, rows, W, 0, 0, deepest, acc, metric)
-        for h in range(deepest):
-            for jj in range(m):
-                d = acc[h, jj]
-                if depth[jj] > h and (metric != EXACT or d == 0) and _can_enter(bd, cnt, h, d, k):
-                    cnt[h] = _insert(bd, bc, h, cnt[h], d, j0 + jj, k)
+    for th in range(P):
+        for h in range(L):
+            for r in range(TN[th, h]):
+                d = TD[th, h, r]
+                if _can_enter(bd, cnt, h, d, k):
+                    cnt[h] = _insert(bd, bc, h, cnt[h], d, TC[th, h, r], k)
     total = cnt.sum()
     level = np.empty(total, np.int64)
     col = np.empty(total, np.int64)
@@ -255,6 +322,9 @@ def scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, 
             level[i], col[i], dist[i] = h, bc[h, r], bd[h, r]
             i += 1
     return level, col, dist, lo, hi
+
+
+scan_block, scan_block_parallel = _serial_and_parallel(_scan_block)
 
 
 @_jit
@@ -332,9 +402,8 @@ def _gather(cnt, bc, moves, utils):
     return qi, mm, uu
 
 
-@_jit
-def chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0,
-                    Qcol, qa, k, metric):
+def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0,
+                     Qcol, qa, k, metric, threads):
     """Step 2 for the groups of history length h >= 1: the k nearest successors of every branch.
 
     A candidate c of group (a, h) is a completed eSMC of (m(t), ..., m(t-h+1)) whose next movement is a
@@ -348,68 +417,106 @@ def chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S
     :param W2: the weights, float32 (n_moves, L, (H + 1) * S): [a, h] those of (a, m(t), ..., m(t-h+1)).
     :param W0: the one-step factors, float32 (n_moves, L, S) (sqrt of the weights for euclidean).
     :param Qcol: each branch's column (its o1 is X[:S, Qcol]). :param qa: each branch's first movement.
+    :param threads: as :func:`scan_block` (contiguous shares of the chunks of every group, merged).
     :return: (branch, m2, u2) of every match, by branch, nearest first.
     """
     nb = Qcol.size
-    bd = np.empty((nb, k), np.float32)
-    bc = np.empty((nb, k), np.int64)
-    cnt = np.zeros(nb, np.int64)
-    acc = np.empty((1, CHUNK), np.float32)
-    depth = np.empty(CHUNK, np.int64)
-    rows = np.empty(1, np.int64)
-    none = np.empty(0, np.int64)
-    ok = np.empty(CHUNK, np.bool_)
-    for a in range(hstar.size):
+    n_moves = hstar.size
+    n_tail = n - orig.size
+    count = 0
+    for a in range(n_moves):
+        if hstar[a] >= 1:
+            count += (hi[a, hstar[a] - 1] - lo[a, hstar[a] - 1] + CHUNK - 1) // CHUNK + (n_tail + CHUNK - 1) // CHUNK
+    tasks = np.empty((count, 4), np.int64)  # group a, tail or not, first column, end
+    i = 0
+    for a in range(n_moves):
         h = hstar[a]
         if h < 1:
             continue
-        members = np.empty(nb, np.int64)
-        nm = 0
-        for i in range(nb):
-            if qa[i] == a:
-                members[nm] = i
-                nm += 1
-        Qws = np.empty((nm, S), np.float32)
-        for r in range(nm):
-            for s in range(S):
-                Qws[r, s] = X[s, Qcol[members[r]]] * W0[a, h, s]
-        Wg = W2[a, h : h + 1]
-        W0g = W0[a, h]
-        rows[0] = h * S
-        worst = np.float32(np.inf)  # skip C above it
-        part_d = np.empty((nm, CHUNK), np.float32)
-        for part in range(2):  # the sorted copy's range, then the tail
-            tail = part == 1
+        for j0 in range(lo[a, h - 1], hi[a, h - 1], CHUNK):
+            tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 0, j0, min(j0 + CHUNK, hi[a, h - 1])
+            i += 1
+        for j0 in range(orig.size, n, CHUNK):
+            tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 1, j0, min(j0 + CHUNK, n)
+            i += 1
+    gstart = np.zeros(n_moves + 1, np.int64)  # the branches by group: order[gstart[a] : gstart[a + 1]]
+    for i in range(nb):
+        gstart[qa[i] + 1] += 1
+    for a in range(n_moves):
+        gstart[a + 1] += gstart[a]
+    order = np.empty(nb, np.int64)
+    fill = gstart[:n_moves].copy()
+    for i in range(nb):
+        order[fill[qa[i]]] = i
+        fill[qa[i]] += 1
+    Qws = np.empty((nb, S), np.float32)  # each branch's o1, weighted for its group, in that order
+    for r in range(nb):
+        i = order[r]
+        a = qa[i]
+        for s in range(S):
+            Qws[r, s] = X[s, Qcol[i]] * W0[a, hstar[a], s]
+    P = max(1, min(threads, count))  # one contiguous share of the chunks per thread
+    TD = np.empty((P, nb, k), np.float32)
+    TC = np.empty((P, nb, k), np.int64)
+    TN = np.zeros((P, nb), np.int64)
+    for th in prange(P):
+        bd, bc, cnt = TD[th], TC[th], TN[th]
+        acc = np.empty((1, CHUNK), np.float32)
+        depth = np.empty(CHUNK, np.int64)
+        rows = np.empty(1, np.int64)
+        ok = np.empty(CHUNK, np.bool_)
+        none = np.empty(0, np.int64)
+        part_d = np.empty((nb, CHUNK), np.float32)
+        group = -1
+        worst = np.float32(np.inf)
+        for t in range(th * count // P, (th + 1) * count // P):
+            a, tail, j0, j1 = tasks[t, 0], tasks[t, 1] == 1, tasks[t, 2], tasks[t, 3]
+            h = hstar[a]
+            m = j1 - j0
+            g0, nm = gstart[a], gstart[a + 1] - gstart[a]
+            if a != group:  # tasks of a group are contiguous
+                group = a
+                worst = _worst(bd, cnt, order[g0 : g0 + nm], nm, k) if metric != EXACT else np.float32(np.inf)
+            rows[0] = h * S
             Xp, m2p = (X, m2) if tail else (Xs, m2s)
-            start, end = (orig.size, n) if tail else (lo[a, h - 1], hi[a, h - 1])
-            for j0 in range(start, end, CHUNK):
-                m = min(CHUNK, end - j0)
-                if tail:
-                    _depths(codes, ccodes, none, none, j0, m, depth)
-                _sums(Xp, j0, m, q, S, rows, Wg, 0, S, 1, acc, metric)
-                n_ok = 0
+            if tail:
+                _depths(codes, ccodes, none, none, j0, m, depth)
+            _sums(Xp, j0, m, q, S, rows, W2[a, h : h + 1], 0, S, 1, acc, metric)
+            n_ok = 0
+            for jj in range(m):
+                j = j0 + jj
+                C = acc[0, jj]
+                ok[jj] = not (m2p[j] < 0 or C > worst or (metric == EXACT and C != 0)
+                              or (tail and (m1[j] != a or depth[jj] < h)))
+                n_ok += ok[jj]
+            if n_ok == 0:
+                continue
+            _one_step_parts(Xp, j0, m, S, W0[a, h], Qws[g0 : g0 + nm], nm, part_d, metric)
+            for r in range(nm):
+                i = order[g0 + r]
+                thr = bd[i, k - 1] if cnt[i] == k else np.float32(np.inf)
                 for jj in range(m):
-                    j = j0 + jj
-                    C = acc[0, jj]
-                    ok[jj] = not (m2p[j] < 0 or C > worst or (metric == EXACT and C != 0)
-                                  or (tail and (m1[j] != a or depth[jj] < h)))
-                    n_ok += ok[jj]
-                if n_ok == 0:
-                    continue
-                _one_step_parts(Xp, j0, m, S, W0g, Qws, nm, part_d, metric)
-                for r in range(nm):
-                    i = members[r]
-                    thr = bd[i, k - 1] if cnt[i] == k else np.float32(np.inf)
-                    for jj in range(m):
-                        if ok[jj]:
-                            d = acc[0, jj] + part_d[r, jj]
-                            if d <= thr and (metric != EXACT or d == 0):
-                                cnt[i] = _insert(bd, bc, i, cnt[i], d, j0 + jj if tail else orig[j0 + jj], k)
-                                if cnt[i] == k:
-                                    thr = bd[i, k - 1]
-                if metric != EXACT:
-                    worst = _worst(bd, cnt, members, nm, k)
+                    if ok[jj]:
+                        d = acc[0, jj] + part_d[r, jj]
+                        if d <= thr and (metric != EXACT or d == 0):
+                            cnt[i] = _insert(bd, bc, i, cnt[i], d, j0 + jj if tail else orig[j0 + jj], k)
+                            if cnt[i] == k:
+                                thr = bd[i, k - 1]
+            if metric != EXACT:
+                worst = _worst(bd, cnt, order[g0 : g0 + nm], nm, k)
+    bd = np.empty((nb, k), np.float32)
+    bc = np.empty((nb, k), np.int64)
+    cnt = np.zeros(nb, np.int64)
+    for th in range(P):
+        for i in range(nb):
+            for r in range(TN[th, i]):
+                d = TD[th, i, r]
+                if _can_enter(bd, cnt, i, d, k):
+                    cnt[i] = _insert(bd, bc, i, cnt[i], d, TC[th, i, r], k)
     return _gather(cnt, bc, m2, u2)
+
+
+chained_matches, chained_matches_parallel = _serial_and_parallel(_chained_matches)
 
 
 @_jit

@@ -85,6 +85,7 @@ class Planner:
         tau = np.arange(self.H + 1)
         self._lower = (tau[None, :] <= tau[:, None])[:, :, None]  # [h, tau]: tau <= h
         self.compiled = kernels.AVAILABLE
+        self.threads = 1  # threads of the compiled scans (see ESMCAgent.threads)
         self._metric_code = kernels.METRIC_CODES[metric]
         self._sorted = [layout.SortedBlock(self.S, self.H) for _ in range(self.A)]
         self._levels: dict[tuple[int, bool], np.ndarray] = {}  # history lengths of the weight rows, by (L, T == 2)
@@ -165,8 +166,10 @@ class Planner:
         W2 = Wall[L:].reshape(A if second else 0, L, (self.H + 1) * S)
         sb = self._sorted[ctx.moves[0]]
         sb.refresh(b, max(int(bb.t[bb.n - 1]) for bb in self.memory.blocks if bb.n) - 2)
-        level, col, dist, lo, hi = kernels.scan_block(b.X, b.codes, b.n, sb.X, sb.codes, sb.orig, sb.m1, ctx.obs,
-                                                      ccodes, S, W, k, metric, A)
+        threads = self.threads
+        scan = kernels.scan_block if threads == 1 else kernels.scan_block_parallel
+        level, col, dist, lo, hi = scan(b.X, b.codes, b.n, sb.X, sb.codes, sb.orig, sb.m1, ctx.obs, ccodes, S, W, k,
+                                        metric, A, threads)
         if level.size == 0:
             return None
         max_d = float(dist.max())
@@ -187,9 +190,9 @@ class Planner:
                     parts.append((sel[qi], m2, u2))
             if max(hs) > 0:
                 W0 = W2[:, :, :S] if self.metric != "euclidean" else np.sqrt(W2[:, :, :S])
-                parts.append(kernels.chained_matches(b.X, b.codes, b.m1, b.m2, b.u2, b.n, sb.X, sb.orig, sb.m2,
-                                                     lo, hi, ctx.obs, ccodes, S, hstar, W2, np.ascontiguousarray(W0),
-                                                     q, qa, k, metric))
+                chained = kernels.chained_matches if threads == 1 else kernels.chained_matches_parallel
+                parts.append(chained(b.X, b.codes, b.m1, b.m2, b.u2, b.n, sb.X, sb.orig, sb.m2, lo, hi, ctx.obs,
+                                     ccodes, S, hstar, W2, np.ascontiguousarray(W0), q, qa, k, metric, threads))
         if len(parts) == 1:
             qi, m2, u2 = parts[0]
         elif parts:

@@ -62,12 +62,15 @@ def test_compiled_predictions_equal_the_numpy_path(metric, levels, T):
 
 
 @needs_numba
-@pytest.mark.parametrize("metric", ["correlation", "euclidean"])
-def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric):
+@pytest.mark.parametrize("metric,threads", [("correlation", 1), ("euclidean", 1), ("correlation", 2),
+                                             ("euclidean", 2), ("exact", 2)])
+def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, threads):
     """Blocks whose sorted copies hold several scan chunks (level ranges that start and end inside a
-    chunk): the compiled planner still predicts exactly what the numpy path does."""
-    env = RandomEnv(n_obs=3, n_moves=2, p_end=0.01)
-    agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=2)
+    chunk): the compiled planner, serial or on threads, still predicts exactly what the numpy path does."""
+    if threads > kernels.max_threads():
+        pytest.skip(f"numba's thread pool has {kernels.max_threads()} thread(s)")
+    env = RandomEnv(n_obs=3, n_moves=2, p_end=0.01, levels=2 if metric == "exact" else 0)
+    agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=2, threads=threads)
     planner = agent._planner
     checked = []
 
@@ -81,6 +84,7 @@ def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric):
         assert same_prediction(p_numpy, p_compiled), a.num_timesteps
         checked.append(p_numpy is not None)
 
+    assert agent.threads == threads
     agent.learn(4200, callback=check)
     assert sum(checked) > 150
     assert min(sb.covered for sb in planner._sorted) > 3 * kernels.CHUNK
@@ -158,3 +162,21 @@ def test_numpy_path_without_numba():
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "300"
+
+
+@needs_numba
+def test_threads_learn_the_same_and_bad_threads_are_rejected():
+    """An agent on 2 threads takes the same actions and stores the same memory as one on 1."""
+    if kernels.max_threads() < 2:
+        pytest.skip("numba's thread pool has 1 thread")
+    a = ESMCAgent(RandomEnv(n_obs=2, n_moves=3), seed=5).learn(1500)
+    b = ESMCAgent(RandomEnv(n_obs=2, n_moves=3), seed=5, threads=2).learn(1500)
+    np.testing.assert_array_equal(a.log.as_arrays()["action"], b.log.as_arrays()["action"])
+    for ba, bb in zip(a.memory.blocks, b.memory.blocks):
+        np.testing.assert_array_equal(ba.state()["X"], bb.state()["X"])
+    with pytest.raises(ValueError, match="allowed: 1 or more"):
+        a.threads = 0
+    with pytest.raises(TypeError, match="threads must be an int"):
+        a.threads = 1.5
+    with pytest.raises(ValueError, match="NUMBA_NUM_THREADS"):
+        a.threads = kernels.max_threads() + 1

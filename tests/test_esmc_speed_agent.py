@@ -9,10 +9,12 @@ from benchmarks import speed_agent  # noqa: E402
 
 
 def test_speed_agent_runs_with_a_tiny_budget():
-    args = speed_agent.AgentSpeedArgs(sizes=(400, 2000), reps=5, warmup=2, template_steps=60)
+    threads = (1, 2) if speed_agent.kernels.AVAILABLE and speed_agent.kernels.max_threads() >= 2 else (1,)
+    args = speed_agent.AgentSpeedArgs(sizes=(400, 2000), reps=5, warmup=2, template_steps=60, threads=threads)
     result = speed_agent.run(args=args)
     assert result["env"] == "RobotinoBox-v0"
-    assert [r["stored_esmcs"] for r in result["rows"]] == [394, 1994]  # whole steps of 4 eSMCs, less 2 steps
+    # whole steps of 4 eSMCs, less 2 steps; each size once per number of threads
+    assert [(r["stored_esmcs"], r["threads"]) for r in result["rows"]] == [(n, t) for n in (394, 1994) for t in threads]
     for row in result["rows"]:
         assert 0 < row["agent_median_ms"] <= row["agent_p95_ms"] and row["env_median_ms"] > 0
 

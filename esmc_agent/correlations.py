@@ -42,6 +42,7 @@ class CorrelationWindows:
     def __init__(self, n_obs: int, history: int, window: int) -> None:
         self.S, self.H, self.W = n_obs, history, window
         self.rows: dict[int, int] = {}  # sequence code -> row
+        self._rows_of_step: dict[tuple[int, ...], np.ndarray] = {}  # a step's codes -> their rows
         self.n_rows = 0
         self.level = np.zeros(0, np.int64)
         self.count = np.zeros(0, np.int64)
@@ -86,7 +87,10 @@ class CorrelationWindows:
             self.ref_x = block.context(col).reshape(self.H + 1, self.S)[0].astype(np.float64)
             self.ref_u = float(block.u0[col])
         L = len(codes)
-        rows = np.array([self._row(c, h) for h, c in enumerate(codes)], np.int64)
+        key = tuple(codes)
+        rows = self._rows_of_step.get(key)  # a sequence's row never changes once it has one
+        if rows is None:
+            rows = self._rows_of_step[key] = np.array([self._row(c, h) for h, c in enumerate(codes)], np.int64)
         if self.compiled:
             wrapped = kernels.window_update(rows, block.context(col), float(block.u0[col]), self.ref_x, self.ref_u,
                                             block.X, block.u0, self.ring, self.pos, self.count, self.S3, self.U2,
@@ -202,6 +206,7 @@ class CorrelationWindows:
         codes = state["codes"]
         self.n_rows = len(codes)
         self.rows = {int(c): i for i, c in enumerate(codes)}
+        self._rows_of_step = {}
         for name in ("level", "count", "pos", "ring") + self.SUMS:
             setattr(self, name, np.array(state[name], dtype=getattr(self, name).dtype))
         self._abs_r = np.zeros((self.n_rows, self.H + 1, self.S))

@@ -33,6 +33,7 @@ class FeatureScaler:
         low = np.asarray(space.low, dtype=np.float64).reshape(-1)
         high = np.asarray(space.high, dtype=np.float64).reshape(-1)
         self.bounded = np.isfinite(low) & np.isfinite(high) & (np.abs(low) < UNBOUNDED) & (np.abs(high) < UNBOUNDED)
+        self._all_bounded = bool(self.bounded.all())
         self.low = np.where(self.bounded, low, np.inf)  # running min for unbounded channels
         self.high = np.where(self.bounded, high, -np.inf)  # running max
         self._space_low, self._space_high = low, high
@@ -81,7 +82,7 @@ class FeatureScaler:
 
         :param x: flat observation from :meth:`check`.
         """
-        if self.bounded.all():
+        if self._all_bounded:
             return
         ub = ~self.bounded
         lo, hi = self.low[ub], self.high[ub]

@@ -328,12 +328,20 @@ scan_block, scan_block_parallel = _serial_and_parallel(_scan_block)
 
 
 @_jit
-def branches(level, col, m1, n_moves):
+def branches(level, col, dist, m1, n_moves):
     """Longest context wins: the history length hstar[a] that predicts each first movement a, and the
     branches (similar eSMCs of that length), in step-1 order.
 
-    :return: (hstar (-1: not predicted), branch columns, their first movements).
+    :param level, col, dist: the step-1 matches (by level, as :func:`scan_block` returns them).
+    :return: (hstar (-1: not predicted), branch columns, their first movements, the largest distance of
+        the matches, the first match of the longest history length).
     """
+    max_d = dist[0]
+    for i in range(dist.size):
+        max_d = max(max_d, dist[i])
+    longest = level.size - 1
+    while longest > 0 and level[longest - 1] == level[level.size - 1]:
+        longest -= 1
     hstar = np.full(n_moves, -1, np.int64)
     for i in range(level.size):
         a = m1[col[i]]
@@ -351,7 +359,7 @@ def branches(level, col, m1, n_moves):
         if level[i] == hstar[a]:
             q[nb], qa[nb] = col[i], a
             nb += 1
-    return hstar, q, qa
+    return hstar, q, qa, max_d, longest
 
 
 @_jit
@@ -563,7 +571,8 @@ def plan_values(qa, u1, T, qi, m2, u2, base):
     Plans of length 1 (branches without a step-2 match, worth u1 * T) come first, then the matches in
     the given order; each plan's sum runs in that order (as ``np.bincount`` does).
 
-    :return: (plan codes first * base + second + 1, ascending; their values).
+    :return: (the plans' first movements, second movements (-1 for a plan of length 1), values), by
+        plan code first * base + second + 1, ascending.
     """
     nb = qa.size
     size = base * base + 1
@@ -586,14 +595,15 @@ def plan_values(qa, u1, T, qi, m2, u2, base):
     for c in range(size):
         if counts[c]:
             nu += 1
-    codes = np.empty(nu, np.int64)
+    first = np.empty(nu, np.int64)
+    second = np.empty(nu, np.int64)
     values = np.empty(nu, np.float64)
     nu = 0
     for c in range(size):
         if counts[c]:
-            codes[nu], values[nu] = c, sums[c] / counts[c]
+            first[nu], second[nu], values[nu] = c // base, c % base - 1, sums[c] / counts[c]
             nu += 1
-    return codes, values
+    return first, second, values
 
 
 @_jit

@@ -50,6 +50,13 @@ class SortedBlock:
         """:return: the block columns 0 .. covered - 1 held here (the tail is the rest)."""
         return int(self.orig.size)
 
+    def stale(self, block: Block) -> bool:
+        """:param block: the block. :return: whether :meth:`refresh` would rebuild the copy now."""
+        n = self.covered
+        if n and (block.n < n or int(block.t[n - 1]) != self._last_t):
+            return True
+        return block.n - n > max(MIN_TAIL, n // TAIL_FRACTION)
+
     def refresh(self, block: Block, t_final: int) -> None:
         """Rebuild the copy if the tail has grown too long (or the block is not the one copied).
 

@@ -89,17 +89,31 @@ class Planner:
         self._metric_code = kernels.METRIC_CODES[metric]
         self._sorted = [layout.SortedBlock(self.S, self.H) for _ in range(self.A)]
         self._levels: dict[tuple[int, bool], np.ndarray] = {}  # history lengths of the weight rows, by (L, T == 2)
+        self._rows: dict[tuple[tuple[int, ...], bool], np.ndarray] = {}  # their window rows, by (codes, T == 2)
 
     def _weights(self, codes: list[int], levels: np.ndarray) -> np.ndarray:
-        """Weights of sequences ``codes`` (history lengths ``levels``): shape (len, H + 1, S), zero beyond h."""
+        """Weights of sequences ``codes`` (history lengths ``levels``): shape (len, H + 1, S), zero beyond h
+        (the numpy path; :meth:`_weights_compiled` is the compiled one)."""
         shape = (len(codes), self.H + 1, self.S)
-        if self.compiled:
-            out = np.empty(shape, np.float32)
-            kernels.sequence_weights(self.windows.rows_of(codes), levels, *self.windows.sums(), self.scaler.inv_range,
-                                     self._metric_code, ZERO_VARIANCE, out)
-            return out
         abs_r = self.windows.abs_r(codes) if self.metric == "correlation" else np.ones(shape)
         return weights(self.metric, abs_r, self.scaler.inv_range) * self._lower[levels]
+
+    def _weights_compiled(self, ctx: Context, second: bool, levels: np.ndarray) -> np.ndarray:
+        """:meth:`_weights` of the current sequences and, for step 2, those of (a, m(t), ..., m(t-h+1)) for
+        every first movement a and h < L; their window rows are kept per context once all exist (a
+        sequence's row never changes)."""
+        key = (tuple(ctx.codes), second)
+        rows = self._rows.get(key)
+        if rows is None:
+            A, L = self.A, ctx.length
+            codes2 = [a + 1 + self.base * c for a in range(A) for c in [0] + ctx.codes[: L - 1]] if second else []
+            rows = self.windows.rows_of(ctx.codes + codes2)
+            if rows.min() >= 0:
+                self._rows[key] = rows
+        out = np.empty((rows.size, self.H + 1, self.S), np.float32)
+        kernels.sequence_weights(rows, levels, *self.windows.sums(), self.scaler.inv_range, self._metric_code,
+                                 ZERO_VARIANCE, out)
+        return out
 
     def predict(self, ctx: Context) -> Prediction | None:
         """:param ctx: the current context (L >= 1). :return: the candidate plans, or None without predictions."""
@@ -157,25 +171,23 @@ class Planner:
             return None
         ccodes = np.array(ctx.codes, np.int64)
         second = self.T == 2
-        codes2 = [a + 1 + self.base * c for a in range(A) for c in [0] + ctx.codes[: L - 1]] if second else []
         levels = self._levels.get((L, second))
         if levels is None:
             levels = self._levels[L, second] = np.tile(np.arange(L), 1 + A * second)
-        Wall = self._weights(ctx.codes + codes2, levels)
+        Wall = self._weights_compiled(ctx, second, levels)
         W = np.ascontiguousarray(Wall[:L, :L].reshape(L, L * S))
         W2 = Wall[L:].reshape(A if second else 0, L, (self.H + 1) * S)
         sb = self._sorted[ctx.moves[0]]
-        sb.refresh(b, max(int(bb.t[bb.n - 1]) for bb in self.memory.blocks if bb.n) - 2)
+        if sb.stale(b):
+            sb.refresh(b, max(int(bb.t[bb.n - 1]) for bb in self.memory.blocks if bb.n) - 2)
         threads = self.threads
         scan = kernels.scan_block if threads == 1 else kernels.scan_block_parallel
         level, col, dist, lo, hi = scan(b.X, b.codes, b.n, sb.X, sb.codes, sb.orig, sb.m1, ctx.obs, ccodes, S, W, k,
                                         metric, A, threads)
         if level.size == 0:
             return None
-        max_d = float(dist.max())
-        if self.metric == "euclidean":
-            max_d = float(np.sqrt(max_d))
-        hstar, q, qa = kernels.branches(level, col, b.m1, A)
+        hstar, q, qa, max_d, longest = kernels.branches(level, col, dist, b.m1, A)
+        max_d = float(np.sqrt(max_d)) if self.metric == "euclidean" else float(max_d)
         u1 = b.u1[q]
         groups = [a for a in range(A) if hstar[a] >= 0]
         hs = [int(hstar[a]) for a in groups]
@@ -199,10 +211,11 @@ class Planner:
             qi, m2, u2 = (np.concatenate(x) for x in zip(*parts))
         else:
             qi, m2, u2 = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-        codes, values = kernels.plan_values(qa, u1, self.T, qi, m2, u2, self.base)
-        return Prediction(first=codes // self.base, second=codes % self.base - 1, values=values,
-                          level=dict(zip(groups, hs)), n_similar=int(level.size), max_distance=max_d,
-                          u_estimate=float(b.u0[col[np.searchsorted(level, level[-1]):]].mean()))
+        firsts, seconds, values = kernels.plan_values(qa, u1, self.T, qi, m2, u2, self.base)
+        u0 = b.u0[col[longest:]]
+        return Prediction(first=firsts, second=seconds, values=values, level=dict(zip(groups, hs)),
+                          n_similar=int(level.size), max_distance=max_d,
+                          u_estimate=float(np.add.reduce(u0) / u0.size))  # as u0.mean(), without its Python layer
 
     def _second_step(self, b: Block, A: np.ndarray, ctx: Context, members: np.ndarray, hstar: np.ndarray,
                      q: np.ndarray, qa: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ env for cores on a small machine); the script records the setting. The agent run
 where numba is installed (``esmc_agent.kernels``; ``ESMC_AGENT_NUMBA=0`` forces the numpy path); the
 output says which. The template run comes first, so a first run on a machine also compiles them there.
 ``--threads 1 2`` times each size with each number of threads (``ESMCAgent.threads``), one after the
-other on the same filled memory; the rows say which.
+other, each on a fresh fill of the same synthetic memory; the rows say which.
 """
 
 from __future__ import annotations
@@ -185,11 +185,11 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
     tpl = template(env, args)
     rows = []
     for size in args.sizes:
-        agent = ESMCAgent(env, metric=args.metric, seed=args.seed)
-        fill(agent, synthetic(tpl, size // (agent.config.history + 1) + 2, env, rng))
-        stored = int(agent.memory.total)
-        for threads in args.threads:
-            agent.threads = threads
+        data = synthetic(tpl, size // (ESMCAgent(env).config.history + 1) + 2, env, rng)
+        for threads in args.threads:  # each on a fresh copy of the same memory (the timed steps add to it)
+            agent = ESMCAgent(env, metric=args.metric, seed=args.seed, threads=threads)
+            fill(agent, data)
+            stored = int(agent.memory.total)
             ta, te = time_steps(agent, env, args)
             rows.append({"stored_esmcs": stored, "threads": threads, "agent_median_ms": 1e3 * float(np.median(ta)),
                          "agent_p95_ms": 1e3 * float(np.percentile(ta, 95)),
@@ -197,7 +197,7 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
                          "env_p95_ms": 1e3 * float(np.percentile(te, 95)),
                          "agent_over_env_median": float(np.median(ta) / np.median(te)),
                          "largest_block": int(max(b.n for b in agent.memory.blocks))})
-        del agent
+            del agent
     return {"benchmark": "agent_speed", "env": env_name, "metric": args.metric, "args": asdict(args),
             "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "compiled": kernels.AVAILABLE,
             "rows": rows}

@@ -118,8 +118,6 @@ class ESMCAgent:
         if kernels.AVAILABLE and value > kernels.max_threads():
             raise ValueError(f"threads={value} is more than numba's thread pool; allowed: 1 .. "
                              f"{kernels.max_threads()} (NUMBA_NUM_THREADS)")
-        if value > 1:
-            kernels.use_threads(value)
         self._planner.threads = value
 
     def _setup(self, config: ESMCConfig, obs_space: gym.Space, action_space: gym.Space,

@@ -53,15 +53,8 @@ prange = numba.prange if AVAILABLE else range
 
 
 def max_threads() -> int:
-    """:return: the most threads the parallel kernels can use (numba's pool, ``NUMBA_NUM_THREADS``)."""
-    return int(numba.config.NUMBA_NUM_THREADS)
-
-
-def use_threads(n: int) -> None:
-    """Size numba's thread pool for the ``_parallel`` kernels (a process-wide setting; they take at most
-    ``threads`` of it). :param n: 1 .. :func:`max_threads`."""
-    if AVAILABLE and numba.get_num_threads() < n:
-        numba.set_num_threads(n)
+    """:return: the most threads the parallel kernels can use: numba's pool (``NUMBA_NUM_THREADS``), 1 without numba."""
+    return int(numba.config.NUMBA_NUM_THREADS) if AVAILABLE else 1
 
 
 def _serial_and_parallel(fn):
@@ -220,6 +213,23 @@ def _depths(codes, ccodes, lo, hi, j0, m, depth):
 
 
 @_jit
+def _merge(TD, TC, TN, k):
+    """Merge per-thread top-k buffers (P, rows, k) into one (rows, k): the same order (distance, then the
+    later column), so the k nearest of the union, whatever the shares were. :return: (bd, bc, cnt)."""
+    rows = TD.shape[1]
+    bd = np.empty((rows, k), np.float32)
+    bc = np.empty((rows, k), np.int64)
+    cnt = np.zeros(rows, np.int64)
+    for th in range(TD.shape[0]):
+        for i in range(rows):
+            for r in range(TN[th, i]):
+                d = TD[th, i, r]
+                if _can_enter(bd, cnt, i, d, k):
+                    cnt[i] = _insert(bd, bc, i, cnt[i], d, TC[th, i, r], k)
+    return bd, bc, cnt
+
+
+@_jit
 def _scan_tasks(lo, hi, n_sorted, n, L, n_moves):
     """The chunks of a step-1 scan as tasks (movement v or -1 for the tail, first column, end)."""
     count = 0
@@ -303,15 +313,7 @@ def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
                         d = acc[h, jj]
                         if depth[jj] > h and (metric != EXACT or d == 0) and _can_enter(bd, cnt, h, d, k):
                             cnt[h] = _insert(bd, bc, h, cnt[h], d, j0 + jj, k)
-    bd = np.empty((L, k), np.float32)
-    bc = np.empty((L, k), np.int64)
-    cnt = np.zeros(L, np.int64)
-    for th in range(P):
-        for h in range(L):
-            for r in range(TN[th, h]):
-                d = TD[th, h, r]
-                if _can_enter(bd, cnt, h, d, k):
-                    cnt[h] = _insert(bd, bc, h, cnt[h], d, TC[th, h, r], k)
+    bd, bc, cnt = _merge(TD, TC, TN, k)
     total = cnt.sum()
     level = np.empty(total, np.int64)
     col = np.empty(total, np.int64)
@@ -512,15 +514,7 @@ def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, 
                                 thr = bd[i, k - 1]
             if metric != EXACT:
                 worst = _worst(bd, cnt, order[g0 : g0 + nm], nm, k)
-    bd = np.empty((nb, k), np.float32)
-    bc = np.empty((nb, k), np.int64)
-    cnt = np.zeros(nb, np.int64)
-    for th in range(P):
-        for i in range(nb):
-            for r in range(TN[th, i]):
-                d = TD[th, i, r]
-                if _can_enter(bd, cnt, i, d, k):
-                    cnt[i] = _insert(bd, bc, i, cnt[i], d, TC[th, i, r], k)
+    bd, bc, cnt = _merge(TD, TC, TN, k)
     return _gather(cnt, bc, m2, u2)
 
 

@@ -51,7 +51,8 @@ class SortedBlock:
         return int(self.orig.size)
 
     def stale(self, block: Block) -> bool:
-        """:param block: the block. :return: whether :meth:`refresh` would rebuild the copy now."""
+        """:param block: the block. :return: whether :meth:`refresh` would change the copy now (rebuild
+            it, or start over for a replaced block)."""
         n = self.covered
         if n and (block.n < n or int(block.t[n - 1]) != self._last_t):
             return True
@@ -63,12 +64,14 @@ class SortedBlock:
         :param block: the block. :param t_final: the last step whose records are final (m(t+2) known
             or never to come): two steps before the latest recorded step.
         """
+        if not self.stale(block):
+            return
         n = self.covered
         if n and (block.n < n or int(block.t[n - 1]) != self._last_t):
             n = 0  # the block was replaced (loaded or filled anew): start over
             self._clear()
-        if block.n - n <= max(MIN_TAIL, n // TAIL_FRACTION):
-            return
+            if block.n <= MIN_TAIL:
+                return
         final = int(np.searchsorted(block.t[: block.n], t_final, side="right"))
         # by m(t+1), then codes[0], codes[1], ...; stable, so time order within equal keys
         order = np.lexsort(tuple(block.codes[::-1, :final]) + (block.m1[:final],))

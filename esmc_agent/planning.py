@@ -39,6 +39,9 @@ from .memory import Block, Memory
 
 #: entries per temporary array when many queries meet many candidates
 CHUNK = 1 << 20
+#: records a block needs before its scans run on threads (``threads`` > 1): below, one thread is faster
+#: (measured: 0.15 ms a step on 1 thread, 0.19 ms on 2, at 1e3 stored eSMCs)
+PARALLEL_MIN = 2 * kernels.CHUNK
 
 
 @dataclass
@@ -86,6 +89,7 @@ class Planner:
         self._lower = (tau[None, :] <= tau[:, None])[:, :, None]  # [h, tau]: tau <= h
         self.compiled = kernels.AVAILABLE
         self.threads = 1  # threads of the compiled scans (see ESMCAgent.threads)
+        self.parallel_min = PARALLEL_MIN
         self._metric_code = kernels.METRIC_CODES[metric]
         self._sorted = [layout.SortedBlock(self.S, self.H) for _ in range(self.A)]
         self._levels: dict[tuple[int, bool], np.ndarray] = {}  # history lengths of the weight rows, by (L, T == 2)
@@ -180,7 +184,7 @@ class Planner:
         sb = self._sorted[ctx.moves[0]]
         if sb.stale(b):
             sb.refresh(b, max(int(bb.t[bb.n - 1]) for bb in self.memory.blocks if bb.n) - 2)
-        threads = self.threads
+        threads = self.threads if b.n > self.parallel_min else 1  # a small block: not worth starting threads
         scan = kernels.scan_block if threads == 1 else kernels.scan_block_parallel
         level, col, dist, lo, hi = scan(b.X, b.codes, b.n, sb.X, sb.codes, sb.orig, sb.m1, ctx.obs, ccodes, S, W, k,
                                         metric, A, threads)

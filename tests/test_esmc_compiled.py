@@ -64,7 +64,7 @@ def test_compiled_predictions_equal_the_numpy_path(metric, levels, T):
 @needs_numba
 @pytest.mark.parametrize("metric,threads", [("correlation", 1), ("euclidean", 1), ("correlation", 2),
                                              ("euclidean", 2), ("exact", 2)])
-def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, threads):
+def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, threads, monkeypatch):
     """Blocks whose sorted copies hold several scan chunks (level ranges that start and end inside a
     chunk): the compiled planner, serial or on threads, still predicts exactly what the numpy path does."""
     if threads > kernels.max_threads():
@@ -85,8 +85,17 @@ def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, thre
         checked.append(p_numpy is not None)
 
     assert agent.threads == threads
+    planner.parallel_min = 0  # threads from the first sorted copy on
+    calls = {"scan_block_parallel": 0, "chained_matches_parallel": 0}
+    for name in calls:
+        def counted(*args, _name=name, _kernel=getattr(kernels, name)):
+            calls[_name] += 1
+            return _kernel(*args)
+        monkeypatch.setattr(kernels, name, counted)
     agent.learn(4200, callback=check)
     assert sum(checked) > 150
+    if threads > 1:  # the parallel twins ran
+        assert calls["scan_block_parallel"] > 1000 and calls["chained_matches_parallel"] > 100, calls
     assert min(sb.covered for sb in planner._sorted) > 3 * kernels.CHUNK
 
 
@@ -170,7 +179,9 @@ def test_threads_learn_the_same_and_bad_threads_are_rejected():
     if kernels.max_threads() < 2:
         pytest.skip("numba's thread pool has 1 thread")
     a = ESMCAgent(RandomEnv(n_obs=2, n_moves=3), seed=5).learn(1500)
-    b = ESMCAgent(RandomEnv(n_obs=2, n_moves=3), seed=5, threads=2).learn(1500)
+    b = ESMCAgent(RandomEnv(n_obs=2, n_moves=3), seed=5, threads=2)
+    b._planner.parallel_min = 0
+    b.learn(1500)
     np.testing.assert_array_equal(a.log.as_arrays()["action"], b.log.as_arrays()["action"])
     for ba, bb in zip(a.memory.blocks, b.memory.blocks):
         np.testing.assert_array_equal(ba.state()["X"], bb.state()["X"])
@@ -180,3 +191,33 @@ def test_threads_learn_the_same_and_bad_threads_are_rejected():
         a.threads = 1.5
     with pytest.raises(ValueError, match="NUMBA_NUM_THREADS"):
         a.threads = kernels.max_threads() + 1
+
+
+@needs_numba
+@pytest.mark.parametrize("metric", ["correlation", "euclidean", "exact"])
+def test_parallel_twins_return_exactly_what_the_serial_kernels_do(metric, monkeypatch):
+    """The kernels' parallel twins, on 2, 3 and 5 shares (more shares than numba's pool is allowed),
+    return arrays equal to the serial ones on the calls of a run, with many distance ties (3 levels)."""
+    env = RandomEnv(n_obs=3, n_moves=2, levels=3, p_end=0.01)
+    agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=3)
+    calls = {"scan_block": [], "chained_matches": []}
+    for name in calls:
+        def recorded(*args, _name=name, _kernel=getattr(kernels, name)):
+            if agent.num_timesteps >= 2500 and agent.num_timesteps % 5 == 0:
+                calls[_name].append(args)
+            return _kernel(*args)
+        monkeypatch.setattr(kernels, name, recorded)
+    agent.learn(3200)
+    monkeypatch.undo()
+    assert len(calls["scan_block"]) > 100 and len(calls["chained_matches"]) > 50
+    ties = 0
+    for name, recorded_calls in calls.items():
+        serial, parallel = getattr(kernels, name), getattr(kernels, name + "_parallel")
+        for args in recorded_calls:
+            expected = serial(*args[:-1], 1)
+            if name == "scan_block":
+                ties += len(expected[2]) - len(np.unique(expected[2]))
+            for threads in (2, 3, 5):
+                got = parallel(*args[:-1], threads)
+                assert all(np.array_equal(e, g) for e, g in zip(expected, got)), (name, threads)
+    assert ties > 100  # equal distances, where the tie rule (the later column) decides

@@ -34,6 +34,19 @@ def same_prediction(p1, p2) -> bool:
             and p1.max_distance == pytest.approx(p2.max_distance, rel=1e-5, abs=1e-7))
 
 
+def both_paths_agree(planner, agent: ESMCAgent) -> bool:
+    """Predict the agent's current context on the numpy path and on the compiled one (the planner's
+    setting restored), assert they agree. :return: whether there was a prediction."""
+    learning_path = planner.compiled
+    predictions = []
+    for compiled in (False, True):
+        planner.compiled = compiled
+        predictions.append(planner.predict(agent._ctx))
+    planner.compiled = learning_path
+    assert same_prediction(*predictions), agent.num_timesteps
+    return predictions[0] is not None
+
+
 @needs_numba
 @pytest.mark.parametrize("metric,levels,T", [("correlation", 0, 2), ("euclidean", 4, 2), ("exact", 2, 2),
                                               ("correlation", 0, 1)])
@@ -46,15 +59,8 @@ def test_compiled_predictions_equal_the_numpy_path(metric, levels, T):
     found = []
 
     def check(a):
-        if not a._ctx.length:
-            return
-        planner.compiled = False
-        p1 = planner.predict(a._ctx)
-        planner.compiled = True
-        p2 = planner.predict(a._ctx)
-        planner.compiled = False
-        assert same_prediction(p1, p2), a.num_timesteps
-        found.append(p1 is not None)
+        if a._ctx.length:
+            found.append(both_paths_agree(planner, a))
 
     agent.learn(1600, callback=check)
     assert sum(found) > 1000
@@ -75,14 +81,8 @@ def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, thre
     checked = []
 
     def check(a):
-        if a.num_timesteps < 3000 or a.num_timesteps % 7 or not a._ctx.length:
-            return
-        p_compiled = planner.predict(a._ctx)
-        planner.compiled = False
-        p_numpy = planner.predict(a._ctx)
-        planner.compiled = True
-        assert same_prediction(p_numpy, p_compiled), a.num_timesteps
-        checked.append(p_numpy is not None)
+        if a.num_timesteps >= 3000 and a.num_timesteps % 7 == 0 and a._ctx.length:
+            checked.append(both_paths_agree(planner, a))
 
     assert agent.threads == threads
     planner.parallel_min = 0  # threads from the first sorted copy on

@@ -105,6 +105,20 @@ def _can_enter(bd, cnt, r, d, k):
     return cnt[r] < k or d <= bd[r, k - 1]
 
 
+@(numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda fn: fn))
+def _add_row(a, xr, qf, w, metric):
+    """a[jj] += w * entry for each column jj of one row xr: |x - qf|, or (x - qf)^2 for euclidean (float32,
+    multiplied then added, as every distance sum here). Inlined where it is called (the scans call it
+    once per row and chunk)."""
+    if metric == EUCLIDEAN:
+        for jj in range(xr.size):
+            x = xr[jj] - qf
+            a[jj] += w * (x * x)
+    else:
+        for jj in range(xr.size):
+            a[jj] += w * abs(xr[jj] - qf)
+
+
 @_jit
 def _sums(X, j0, m, q, S, rows, W, first, offset, n_sums, acc, metric):
     """acc[g, jj] = sum over entries f < rows[g] of W[first + g, offset + f] * entry f of column j0 + jj,
@@ -119,15 +133,7 @@ def _sums(X, j0, m, q, S, rows, W, first, offset, n_sums, acc, metric):
         xr = X[S + f, j0 : j0 + m]
         for g in range(n_sums):
             if f < rows[g]:
-                w = W[first + g, offset + f]
-                a = acc[g]
-                if metric == EUCLIDEAN:
-                    for jj in range(m):
-                        x = xr[jj] - qf
-                        a[jj] += w * (x * x)
-                else:
-                    for jj in range(m):
-                        a[jj] += w * abs(xr[jj] - qf)
+                _add_row(acc[g, :m], xr, qf, W[first + g, offset + f], metric)
 
 
 @_jit
@@ -142,17 +148,8 @@ def _sums_in(X, j0, starts, ends, q, S, rows, W, n_sums, acc, metric):
         qf = q[f]
         for g in range(n_sums):
             if f < rows[g]:
-                w = W[g, f]
-                s, e = starts[g], ends[g]
-                a = acc[g, s:e]  # slices: plain indices, so the loops vectorise
-                xr = X[S + f, j0 + s : j0 + e]
-                if metric == EUCLIDEAN:
-                    for jj in range(e - s):
-                        x = xr[jj] - qf
-                        a[jj] += w * (x * x)
-                else:
-                    for jj in range(e - s):
-                        a[jj] += w * abs(xr[jj] - qf)
+                s, e = starts[g], ends[g]  # slices: plain indices, so the loops vectorise
+                _add_row(acc[g, s:e], X[S + f, j0 + s : j0 + e], qf, W[g, f], metric)
 
 
 @_jit
@@ -541,15 +538,7 @@ def one_step_matches(X, codes0, m1, u1, n, S, w0, Q, k, metric):
             xr = X[S + s, j0 : j0 + m]
             w = w0[s]
             for r in range(nq):
-                qs = Q[r, s]
-                a = acc[r]
-                if metric == EUCLIDEAN:
-                    for jj in range(m):
-                        x = xr[jj] - qs
-                        a[jj] += w * (x * x)
-                else:
-                    for jj in range(m):
-                        a[jj] += w * abs(xr[jj] - qs)
+                _add_row(acc[r, :m], xr, Q[r, s], w, metric)
         for r in range(nq):
             for jj in range(m):
                 d = acc[r, jj]

@@ -99,8 +99,10 @@ def decide(pred: Prediction | None, plan: list[int], previous: int | None, u: fl
     if pred is not None:
         values = pred.values.tolist()  # a handful of plans: plain Python is faster than numpy here
         value = max(values)
-        best = [j for j, v in enumerate(values) if v == value]
-        i = best[0] if len(best) == 1 else best[rng.integers(len(best))]
+        i = values.index(value)
+        if values.count(value) > 1:  # a tie: draw among the best
+            best = [j for j, v in enumerate(values) if v == value]
+            i = best[rng.integers(len(best))]
         p = min(max(value / horizon + 1.0, 0.0), 1.0)
         if deterministic or rng.random() < p:
             second = int(pred.second[i])

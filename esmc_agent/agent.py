@@ -247,28 +247,47 @@ class ESMCAgent:
         self._scaler.update(x)
         decision, pred = self._decision
         m = ctx.pending
-        ctx.push(m, x.astype(np.float32))
-        col = self.memory.add(m, ctx.obs, u, self.num_timesteps)
-        if ctx.prev is not None:
-            pm, pcol, pcodes = ctx.prev
-            self.memory.complete(pm, pcol, pcodes, ctx.obs[: self.memory.S], m, u)
-            if ctx.prev2 is not None:
-                self.memory.complete_second(ctx.prev2[0], ctx.prev2[1], m, u)
-            ctx.prev2 = (pm, pcol)
-        self._windows.update(ctx.codes, self.memory.blocks[m], col)
-        ctx.prev = (m, col, list(ctx.codes))
+        self._record(ctx, m, x.astype(np.float32), u)
         ctx.u, ctx.pending, self._decision = u, None, None
         self._observed = next_obs
-        self.log.append(
-            ctx.obs[: self.memory.S], info, action=m + self._start, reward=float(reward), utility=u, branch=decision.branch,
-            n_similar=0 if pred is None else pred.n_similar,
-            max_distance=math.nan if pred is None else pred.max_distance,
-            value=decision.value, p_execute=decision.p,
-            plan_history=pred.level[m] if decision.branch == acting.PLAN and pred is not None else -1,
-            terminated=bool(terminated), truncated=bool(truncated))
+        self.log.append(  # the columns of esmc_agent.log.COLUMNS, in order
+            ctx.obs[: self.memory.S], info, m + self._start, float(reward), u, decision.branch,
+            0 if pred is None else pred.n_similar, math.nan if pred is None else pred.max_distance,
+            decision.value, decision.p,
+            pred.level[m] if decision.branch == acting.PLAN and pred is not None else -1,
+            bool(terminated), bool(truncated))
         self.num_timesteps += 1
         if terminated or truncated:
             ctx.reset()
+
+    def _record(self, ctx: Context, m: int, x32: np.ndarray, u: float) -> None:
+        """Push (m, o(t+1)) into the context, record this step's eSMCs, complete the previous step's with
+        (m, o(t+1), u) and note m, u as m(t+2), u(t+2) in the one before, and update the correlation windows:
+        on the numpy path one method each, compiled in one call (:func:`esmc_agent.kernels.record_step`)."""
+        mem, win, prev, prev2 = self.memory, self._windows, ctx.prev, ctx.prev2
+        if not win.compiled:
+            ctx.push(m, x32)
+            col = mem.add(m, ctx.obs, u, self.num_timesteps)
+            if prev is not None:
+                mem.complete(prev[0], prev[1], prev[2], ctx.obs[: mem.S], m, u)
+                if prev2 is not None:
+                    mem.complete_second(prev2[0], prev2[1], m, u)
+            win.update(ctx.codes, mem.blocks[m], col)
+        else:
+            ctx.push_move(m)
+            rows = win.prepare(ctx.codes, x32, u)
+            b = mem.blocks[m]
+            col = mem.reserve(m, u)
+            pb, pcol, pcodes = (mem.blocks[prev[0]], prev[1], prev[2]) if prev is not None else (b, -1, [])
+            ppb, ppcol = (mem.blocks[prev2[0]], prev2[1]) if prev is not None and prev2 is not None else (b, -1)
+            wrapped = kernels.record_step(ctx.obs, x32, b.X, b.u0, b.t, col, u, self.num_timesteps, pb.X, pb.m1,
+                                          pb.u1, pb.codes, pcol, np.array(pcodes, np.int64), mem.sizes, ppb.m2,
+                                          ppb.u2, ppcol, m, rows, win.ref_x, win.ref_u, win.ring, win.pos, win.count,
+                                          win.S3, win.U2, win._fresh, win.W)
+            win.recompute(wrapped, b)
+        if prev is not None:
+            ctx.prev2 = (prev[0], prev[1])
+        ctx.prev = (m, col, list(ctx.codes))
 
     def reset_context(self) -> None:
         """Start a new episode: clear the learning context and plan (never the memory)."""

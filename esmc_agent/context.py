@@ -45,6 +45,13 @@ class Context:
         """
         self.obs[self.S :] = self.obs[: -self.S].copy()
         self.obs[: self.S] = obs
+        self.push_move(move)
+
+    def push_move(self, move: int) -> None:
+        """The movement part of :meth:`push` (the sequence codes and movements; ``obs`` unchanged).
+
+        :param move: the movement executed.
+        """
         self.codes = [move + 1] + [move + 1 + self.base * c for c in self.codes[: self.H]]
         self.moves = [move] + self.moves[: self.H]
 

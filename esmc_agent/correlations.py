@@ -83,20 +83,13 @@ class CorrelationWindows:
         :param block: the memory block of m(t).
         :param col: the step's column there (its context and u(t)).
         """
-        if self.ref_x is None:
-            self.ref_x = block.context(col).reshape(self.H + 1, self.S)[0].astype(np.float64)
-            self.ref_u = float(block.u0[col])
         L = len(codes)
-        key = tuple(codes)
-        rows = self._rows_of_step.get(key)  # a sequence's row never changes once it has one
-        if rows is None:
-            rows = self._rows_of_step[key] = np.array([self._row(c, h) for h, c in enumerate(codes)], np.int64)
+        rows = self.prepare(codes, block.context(col)[: self.S], float(block.u0[col]))
         if self.compiled:
             wrapped = kernels.window_update(rows, block.context(col), float(block.u0[col]), self.ref_x, self.ref_u,
                                             block.X, block.u0, self.ring, self.pos, self.count, self.S3, self.U2,
                                             self._fresh, col, self.W)
-            for row in wrapped:
-                self._recompute(int(row), block)
+            self.recompute(wrapped, block)
             return
         x = (block.context(col).reshape(self.H + 1, self.S) - self.ref_x) * self._lower[:L]
         u = np.full(L, block.u0[col] - self.ref_u)
@@ -117,7 +110,30 @@ class CorrelationWindows:
         self.pos[rows] = pos
         self.count[rows] = np.minimum(self.count[rows] + 1, self.W)
         self._fresh[rows] = False
-        for row in rows[pos == 0]:
+        self.recompute(rows[pos == 0], block)
+
+    def prepare(self, codes: list[int], obs: np.ndarray, u: float) -> np.ndarray:
+        """The window rows of a step's sequences (new rows made), before its update; the first step seen
+        sets the shift of observations and utility.
+
+        :param codes: sequence codes of the step for h = 0 .. L-1. :param obs: o(t). :param u: u(t).
+        :return: the rows, row h for history length h.
+        """
+        if self.ref_x is None:
+            self.ref_x = np.asarray(obs, np.float32).astype(np.float64)
+            self.ref_u = float(u)
+        key = tuple(codes)
+        rows = self._rows_of_step.get(key)  # a sequence's row never changes once it has one
+        if rows is None:
+            rows = self._rows_of_step[key] = np.array([self._row(c, h) for h, c in enumerate(codes)], np.int64)
+        return rows
+
+    def recompute(self, rows: np.ndarray, block: Block) -> None:
+        """Recompute the sums of windows whose write position wrapped, from their contexts.
+
+        :param rows: the rows (as :func:`esmc_agent.kernels.window_update` returns them). :param block: the block.
+        """
+        for row in rows:
             self._recompute(int(row), block)
 
     def _recompute(self, row: int, block: Block) -> None:

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
+from . import kernels
+
 #: A bound at or beyond this magnitude counts as unbounded (some envs write float32's max for "no bound").
 UNBOUNDED = 1e30
 
@@ -62,7 +64,8 @@ class FeatureScaler:
                 f"observation has shape {x.shape}, expected {self.shape} (the env's observation_space.shape)"
             )
         x = x.reshape(-1)
-        if ((x >= self._check_low) & (x <= self._check_high)).all():
+        if kernels.within(x, self._check_low, self._check_high) if kernels.AVAILABLE else \
+                ((x >= self._check_low) & (x <= self._check_high)).all():
             return x
         bad = ~np.isfinite(x)
         if bad.any():

@@ -4,9 +4,11 @@ Each kernel does in one call what the numpy path does in tens to hundreds of sma
 the step-1 scan of the current block (:func:`scan_block`), the step-2 matches of chained contexts
 (:func:`chained_matches`, :func:`one_step_matches`), the values of the candidate plans
 (:func:`plan_values`), the distance weights (:func:`sequence_weights`) and the correlation window
-updates (:func:`window_update`). Scans run over chunks of columns, row by row, so that the columns of a
-chunk are independent, vectorised sums, and over the ranges of a block's sorted copy
-(:mod:`~esmc_agent.layout`) where the matching columns are contiguous.
+updates (:func:`window_update`). Per step the agent makes two calls: :func:`predict_step` (weights,
+scans and plans) and :func:`record_step` (the step's writes to the context, memory and windows), so
+that little Python runs between the compiled loops. Scans run over chunks of columns, row by row, so
+that the columns of a chunk are independent, vectorised sums, and over the ranges of a block's sorted
+copy (:mod:`~esmc_agent.layout`) where the matching columns are contiguous.
 
 They follow the arithmetic of the numpy path operation by operation (float32 distances, float64 sums,
 no fast-math), except that a distance's sum over its entries runs in entry order where the numpy path
@@ -636,6 +638,55 @@ def window_update(rows, x32, u, ref_x, ref_u, X, u0, ring, pos, count, S3, U2, f
 
 
 @_jit
+def within(x, low, high):
+    """:return: whether low <= x <= high for every entry (False for a nan)."""
+    for i in range(x.size):
+        if not (low[i] <= x[i] <= high[i]):
+            return False
+    return True
+
+
+@_jit
+def record_step(obs, x32, X, u0, t_arr, col, u, t, pX, pm1, pu1, pcodes, pcol, prev_codes, sizes, ppm2, ppu2, ppcol,
+                m, rows, ref_x, ref_u, ring, pos, count, S3, U2, fresh, W):
+    """One learning step's writes, as the numpy path does them (``Context.push``, ``Memory.add``,
+    ``Memory.complete``, ``Memory.complete_second``, ``CorrelationWindows.update``) in one call.
+
+    :param obs: the context o(t), ..., o(t-H) (float32), shifted here by one step with x32 = o(t+1) in front.
+    :param X, u0, t_arr, col: the block of the movement m = m(t+1) and the reserved column of its record;
+        u = u(t+1), t its step.
+    :param pX, pm1, pu1, pcodes, pcol: the block and column of the previous step's record (pcol -1:
+        none), completed here with (m, o(t+1), u) and its sequence codes ``prev_codes``; ``sizes`` counts it.
+    :param ppm2, ppu2, ppcol: the record before it (ppcol -1: none), given m(t+2) = m and u(t+2) = u.
+    :param rows, ref_x, ref_u, ring, pos, count, S3, U2, fresh, W: the correlation windows, as
+        :func:`window_update`.
+    :return: the window rows whose write position wrapped (see :func:`window_update`).
+    """
+    S = x32.size
+    for f in range(obs.size - 1, S - 1, -1):
+        obs[f] = obs[f - S]
+    for s in range(S):
+        obs[s] = x32[s]
+        X[s, col] = 0
+    for f in range(obs.size):
+        X[S + f, col] = obs[f]
+    u0[col] = u
+    t_arr[col] = t
+    if pcol >= 0:
+        for s in range(S):
+            pX[s, pcol] = obs[s]
+        pm1[pcol] = m
+        pu1[pcol] = u
+        for h in range(prev_codes.size):
+            pcodes[h, pcol] = prev_codes[h]
+            sizes[h] += 1
+        if ppcol >= 0:
+            ppm2[ppcol] = m
+            ppu2[ppcol] = u
+    return window_update(rows, obs, u, ref_x, ref_u, X, u0, ring, pos, count, S3, U2, fresh, col, W)
+
+
+@_jit
 def _abs_r_row(row, count, U2, S3, zero_variance, out):
     """|r| of one window row into ``out[row]`` (the formula of :mod:`~esmc_agent.correlations`)."""
     n = np.float64(count[row])
@@ -684,3 +735,94 @@ def sequence_weights(rows, levels, count, U2, S3, fresh, abs_r, inv_range, metri
                     out[i, tau, s] = np.float32(inv_range[s] * inv_range[s])
                 else:
                     out[i, tau, s] = 1
+
+
+@_jit
+def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q, ccodes, rows, levels,
+                 count, U2, S3, fresh, abs_r, inv_range, zero_variance, S, k, T, metric,
+                 blocks_X, blocks_codes0, blocks_m1, blocks_u1, blocks_n, threads):
+    """The compiled planner's whole prediction in one call: the weights (:func:`sequence_weights`), step 1
+    (:func:`scan_block`), the branches (:func:`branches`), step 2 (:func:`one_step_matches` for the
+    groups of history length 0, then :func:`chained_matches`) and the plans (:func:`plan_values`), in
+    the order and arithmetic of the separate kernels.
+
+    :param X, codes, m1, m2, u0, u1, u2, n: the current block. :param Xs, codes_s, orig, m1s, m2s: its
+        sorted copy. :param q: the current context (float32). :param ccodes: its sequence codes.
+    :param rows, levels: the window rows and history lengths of the weight rows: the L current
+        sequences, then (T = 2) those of (a, m(t), ..., m(t-h+1)) for each first movement a and h < L.
+    :param count, U2, S3, fresh, abs_r: the correlation windows' sums (``CorrelationWindows.sums()``).
+    :param blocks_X, blocks_codes0, blocks_m1, blocks_u1, blocks_n: every block's contexts, level-0
+        codes, m1, u1 and used columns, by movement (for the groups of history length 0).
+    :param threads: 1 for the serial scans, more for their parallel twins.
+    :return: (first movements, second movements, values) of the plans; the history length predicting
+        each first movement (-1: none); the number of similar eSMCs (0: no prediction); their largest
+        distance (the square root for euclidean); u(t) of those of the longest history length; and the
+        step-1 distances.
+    """
+    L = ccodes.size
+    n_moves = len(blocks_n)
+    H1 = S3.shape[2]
+    Wall = np.empty((rows.size, H1, S), np.float32)
+    sequence_weights(rows, levels, count, U2, S3, fresh, abs_r, inv_range, metric, zero_variance, Wall)
+    W = np.empty((L, L * S), np.float32)
+    for h in range(L):
+        for tau in range(L):
+            for s in range(S):
+                W[h, tau * S + s] = Wall[h, tau, s]
+    n2 = n_moves if T == 2 else 0
+    W2 = np.empty((n2, L, H1 * S), np.float32)
+    W0 = np.empty((n2, L, S), np.float32)
+    for a in range(n2):
+        for h in range(L):
+            for tau in range(H1):
+                for s in range(S):
+                    W2[a, h, tau * S + s] = Wall[L + a * L + h, tau, s]
+            for s in range(S):
+                W0[a, h, s] = np.sqrt(W2[a, h, s]) if metric == EUCLIDEAN else W2[a, h, s]
+    if threads == 1:
+        level, col, dist, lo, hi = scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
+                                              n_moves, 1)
+    else:
+        level, col, dist, lo, hi = scan_block_parallel(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k,
+                                                       metric, n_moves, threads)
+    hstar = np.full(n_moves, -1, np.int64)
+    if level.size == 0:
+        empty = np.zeros(0, np.int64)
+        return empty, empty, np.zeros(0), hstar, 0, 0.0, np.zeros(0), dist
+    hstar, qcol, qa, max_d, longest = branches(level, col, dist, m1, n_moves)
+    max_d64 = np.sqrt(np.float64(max_d)) if metric == EUCLIDEAN else np.float64(max_d)
+    u1q = u1[qcol]
+    nb = qcol.size
+    qi = np.empty(nb * k, np.int64)  # every branch has at most k matches
+    mm = np.empty(nb * k, np.int64)
+    uu = np.empty(nb * k, np.float64)
+    c = 0
+    if T == 2:
+        deepest = -1
+        for a in range(n_moves):
+            deepest = max(deepest, hstar[a])
+            if hstar[a] != 0:
+                continue
+            sel = np.flatnonzero(qa == a)  # the chained context is (a o1): the eSMCs of block a
+            Q = np.empty((sel.size, S), np.float32)
+            for r in range(sel.size):
+                for s in range(S):
+                    Q[r, s] = X[s, qcol[sel[r]]]
+            w0 = np.ascontiguousarray(W2[a, 0, :S])
+            pi, pm, pu = one_step_matches(blocks_X[a], blocks_codes0[a], blocks_m1[a], blocks_u1[a], blocks_n[a], S,
+                                          w0, Q, k, metric)
+            for j in range(pi.size):
+                qi[c], mm[c], uu[c] = sel[pi[j]], pm[j], pu[j]
+                c += 1
+        if deepest > 0:
+            if threads == 1:
+                pi, pm, pu = chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2,
+                                             W0, qcol, qa, k, metric, 1)
+            else:
+                pi, pm, pu = chained_matches_parallel(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S,
+                                                      hstar, W2, W0, qcol, qa, k, metric, threads)
+            for j in range(pi.size):
+                qi[c], mm[c], uu[c] = pi[j], pm[j], pu[j]
+                c += 1
+    first, second, values = plan_values(qa, u1q, T, qi[:c], mm[:c], uu[:c], n_moves + 1)
+    return first, second, values, hstar, level.size, max_d64, u0[col[longest:]], dist

@@ -25,39 +25,63 @@ COLUMNS: dict[str, type] = {
 }
 
 
+#: fixed rows buffered in a list before they are written into the arrays (a tuple per step is cheaper
+#: than a row of numpy writes)
+FLUSH = 256
+
+
 class StepLog:
-    """One row per learning step, and the observation of the step (``obs``, shape (n, S)). Info values that are numbers become columns named by their key; a dict
-    of numbers (e.g. ``info["utility_terms"]``) gives ``"utility_terms.<key>"``; rows without a value hold nan.
+    """One row per learning step, and the observation of the step (``obs``, shape (n, S)). Info values that
+    are numbers become columns named by their key; a dict of numbers (e.g. ``info["utility_terms"]``) gives
+    ``"utility_terms.<key>"``; rows without a value hold nan.
     """
 
     def __init__(self, n_obs: int) -> None:
         self.n = 0
-        self._cols = {name: np.zeros(0, dtype) for name, dtype in COLUMNS.items()}
+        self._fixed = np.zeros((0, len(COLUMNS)))  # the fixed columns as float64 (their values are exact there)
+        self._pending: list[tuple] = []  # the last rows, not yet in _fixed
         self._obs = np.zeros((0, n_obs), np.float32)
         self._info: dict[str, np.ndarray] = {}
+        self._names: dict[tuple[str, str], str] = {}  # (key, sub) -> "key.sub"
 
-    def append(self, obs: np.ndarray, info: dict, **row: float) -> None:
-        """Add one step.
+    def append(self, obs: np.ndarray, info: dict, action: int, reward: float, utility: float, branch: int,
+               n_similar: int, max_distance: float, value: float, p_execute: float, plan_history: int,
+               terminated: bool, truncated: bool) -> None:
+        """Add one step: its observation, the env's info dict, and a value for every fixed column
+        (:data:`COLUMNS`, in that order).
 
         :param obs: the observation the step produced (flat).
         :param info: the env's info dict of the step.
-        :param row: a value for every fixed column.
         """
         i = self.n
-        if i == self._cols["action"].shape[0]:
-            self._cols = {name: ensure_capacity(a, i + 1) for name, a in self._cols.items()}
+        if i == self._obs.shape[0]:
             self._obs = ensure_capacity(self._obs, i + 1, axis=0)
             self._info = {name: ensure_capacity(a, i + 1, fill=np.nan) for name, a in self._info.items()}
         self._obs[i] = obs
-        for name, value in row.items():
-            self._cols[name][i] = value
-        for key, value in info.items():
-            if isinstance(value, dict):
-                for sub, v in value.items():
-                    self._put(f"{key}.{sub}", v, i)
+        for key, v in info.items():
+            if isinstance(v, dict):
+                names = self._names
+                for sub, w in v.items():
+                    name = names.get((key, sub))
+                    if name is None:
+                        name = names[key, sub] = f"{key}.{sub}"
+                    self._put(name, w, i)
             else:
-                self._put(key, value, i)
+                self._put(key, v, i)
         self.n = i + 1
+        pending = self._pending
+        pending.append((action, reward, utility, branch, n_similar, max_distance, value, p_execute, plan_history,
+                        terminated, truncated))
+        if len(pending) == FLUSH:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Write the buffered rows (the last ``len(_pending)``) into the fixed columns."""
+        if self._pending:
+            start = self.n - len(self._pending)
+            self._fixed = ensure_capacity(self._fixed, self.n, axis=0)
+            self._fixed[start : self.n] = self._pending
+            self._pending = []
 
     def _put(self, name: str, value: object, i: int) -> None:
         if type(value) is float:  # the common case, without the abstract-class check
@@ -69,12 +93,17 @@ class StepLog:
             return
         col = self._info.get(name)
         if col is None:
-            col = self._info[name] = np.full(self._cols["action"].shape[0], np.nan)
+            col = self._info[name] = np.full(self._obs.shape[0], np.nan)
         col[i] = float(value)  # type: ignore[arg-type]
+
+    def _columns(self) -> dict[str, np.ndarray]:
+        """:return: the fixed columns of rows 0 .. n - 1, each in its dtype (new arrays)."""
+        self._flush()
+        return {name: self._fixed[: self.n, j].astype(dtype) for j, (name, dtype) in enumerate(COLUMNS.items())}
 
     def as_arrays(self) -> dict[str, np.ndarray]:
         """:return: a copy of every column, ``obs`` (n, S), and ``branch_name`` (strings from :data:`BRANCHES`)."""
-        out = {name: a[: self.n].copy() for name, a in self._cols.items()}
+        out = self._columns()
         out["obs"] = self._obs[: self.n].copy()
         out["branch_name"] = np.array(BRANCHES)[out["branch"]]
         out.update({name: a[: self.n].copy() for name, a in self._info.items()})
@@ -85,14 +114,15 @@ class StepLog:
 
     def state(self) -> tuple[dict[str, np.ndarray], list[str]]:
         """:return: (arrays, info column names) for saving."""
-        arrays = {f"log/{name}": a[: self.n] for name, a in self._cols.items()}
+        arrays = {f"log/{name}": a for name, a in self._columns().items()}
         arrays["log_obs"] = self._obs[: self.n]
         arrays.update({f"log_info/{i}": a[: self.n] for i, a in enumerate(self._info.values())})
         return arrays, list(self._info)
 
     def set_state(self, arrays: dict[str, np.ndarray], info_names: list[str]) -> None:
         """:param arrays: as saved by :meth:`state`. :param info_names: the info columns' names."""
-        self._cols = {name: np.array(arrays[f"log/{name}"], dtype) for name, dtype in COLUMNS.items()}
+        self._fixed = np.stack([np.asarray(arrays[f"log/{name}"], np.float64) for name in COLUMNS], axis=1)
+        self._pending = []
         self._obs = np.array(arrays["log_obs"], np.float32)
         self._info = {name: np.array(arrays[f"log_info/{i}"]) for i, name in enumerate(info_names)}
-        self.n = int(self._cols["action"].shape[0])
+        self.n = int(self._fixed.shape[0])

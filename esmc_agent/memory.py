@@ -66,6 +66,26 @@ class Block:
         :param t: global step index.
         :return: the record's column.
         """
+        col = self.reserve()
+        self.write(col, context, u, t)
+        return col
+
+    def write(self, col: int, context: np.ndarray, u: float, t: int) -> None:
+        """Write the (not yet completed) record of step t into a reserved column.
+
+        :param col: the column (from :meth:`reserve`). :param context: o(t), ..., o(t-H).
+        :param u: u(t). :param t: global step index.
+        """
+        self.X[: self.S, col] = 0.0
+        self.X[self.S :, col] = context
+        self.u0[col] = u
+        self.t[col] = t
+
+    def reserve(self) -> int:
+        """Make room for one more record (growing the arrays by doubling) and count it.
+
+        :return: its column (still to be written).
+        """
         col = self.n
         if col == self.X.shape[1]:
             self.X = ensure_capacity(self.X, col + 1)
@@ -74,10 +94,6 @@ class Block:
                 setattr(self, name, ensure_capacity(getattr(self, name), col + 1, fill=-1))
             for name in ("u1", "u2", "u0", "t"):
                 setattr(self, name, ensure_capacity(getattr(self, name), col + 1))
-        self.X[: self.S, col] = 0.0
-        self.X[self.S :, col] = context
-        self.u0[col] = u
-        self.t[col] = t
         self.n = col + 1
         return col
 
@@ -121,9 +137,20 @@ class Memory:
         :param t: global step index.
         :return: the column in block ``move``.
         """
+        col = self.reserve(move, u)
+        self.blocks[move].write(col, context, u, t)
+        return col
+
+    def reserve(self, move: int, u: float) -> int:
+        """Count step t's records (u(t) in the utility sum) and make room for them in block ``move``; the
+        column is then written by :meth:`Block.write` (or the compiled :func:`esmc_agent.kernels.record_step`).
+
+        :param move: m(t). :param u: u(t).
+        :return: the column in block ``move``.
+        """
         self.u_sum += u
         self.u_count += 1
-        return self.blocks[move].append(context, u, t)
+        return self.blocks[move].reserve()
 
     def complete(self, move: int, col: int, codes: list[int], obs: np.ndarray, next_move: int, u: float) -> None:
         """Complete the record of step t with m(t+1), o(t+1) and u(t+1).

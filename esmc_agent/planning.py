@@ -21,7 +21,7 @@ the eSMCs of block m1.
 
 Two implementations give the same predictions: the numpy path below (``Planner.predict``), and, where
 numba is installed, the compiled kernels of :mod:`~esmc_agent.kernels` on the sorted copies of
-:mod:`~esmc_agent.layout` (``Planner._predict_compiled``: the same steps, a few calls per step).
+:mod:`~esmc_agent.layout` (``Planner._predict_compiled``: the same steps in one call, :func:`esmc_agent.kernels.predict_step`).
 """
 
 from __future__ import annotations
@@ -54,8 +54,7 @@ class Prediction:
     :param level: history length that predicted each first movement (longest context wins).
     :param n_similar: similar eSMCs of the current context, summed over history lengths.
     :param max_distance: the largest distance among them.
-    :param u_estimate: mean u(t) of the similar eSMCs of the longest history length (a stand-in for
-        the current utility where it is unknown, in ``predict``).
+    :param u0: u(t) of the similar eSMCs of the longest history length.
     """
 
     first: np.ndarray
@@ -64,7 +63,13 @@ class Prediction:
     level: dict[int, int]
     n_similar: int
     max_distance: float
-    u_estimate: float
+    u0: np.ndarray
+
+    @property
+    def u_estimate(self) -> float:
+        """:return: the mean of ``u0``: a stand-in for the current utility where it is unknown (in
+        ``predict``); computed when asked (learning knows u(t))."""
+        return float(self.u0.mean())
 
 
 class Planner:
@@ -97,15 +102,15 @@ class Planner:
 
     def _weights(self, codes: list[int], levels: np.ndarray) -> np.ndarray:
         """Weights of sequences ``codes`` (history lengths ``levels``): shape (len, H + 1, S), zero beyond h
-        (the numpy path; :meth:`_weights_compiled` is the compiled one)."""
+        (the numpy path; the compiled one is inside :func:`esmc_agent.kernels.predict_step`)."""
         shape = (len(codes), self.H + 1, self.S)
         abs_r = self.windows.abs_r(codes) if self.metric == "correlation" else np.ones(shape)
         return weights(self.metric, abs_r, self.scaler.inv_range) * self._lower[levels]
 
-    def _weights_compiled(self, ctx: Context, second: bool, levels: np.ndarray) -> np.ndarray:
-        """:meth:`_weights` of the current sequences and, for step 2, those of (a, m(t), ..., m(t-h+1)) for
-        every first movement a and h < L; their window rows are kept per context once all exist (a
-        sequence's row never changes)."""
+    def _weight_rows(self, ctx: Context, second: bool) -> np.ndarray:
+        """The window rows of the compiled path's weight rows: the current sequences and, for step 2, those
+        of (a, m(t), ..., m(t-h+1)) for every first movement a and h < L (-1 for a sequence not seen); kept
+        per context once all exist (a sequence's row never changes)."""
         key = (tuple(ctx.codes), second)
         rows = self._rows.get(key)
         if rows is None:
@@ -114,10 +119,7 @@ class Planner:
             rows = self.windows.rows_of(ctx.codes + codes2)
             if rows.min() >= 0:
                 self._rows[key] = rows
-        out = np.empty((rows.size, self.H + 1, self.S), np.float32)
-        kernels.sequence_weights(rows, levels, *self.windows.sums(), self.scaler.inv_range, self._metric_code,
-                                 ZERO_VARIANCE, out)
-        return out
+        return rows
 
     def predict(self, ctx: Context) -> Prediction | None:
         """:param ctx: the current context (L >= 1). :return: the candidate plans, or None without predictions."""
@@ -164,62 +166,35 @@ class Planner:
         return Prediction(first=uniq // self.base, second=uniq % self.base - 1, values=means,
                           level={int(a): int(hstar[a]) for a in np.flatnonzero(hstar >= 0)},
                           n_similar=int(level.size), max_distance=max_d,
-                          u_estimate=float(b.u0[col[longest]].mean()))
+                          u0=b.u0[col[longest]])
 
     def _predict_compiled(self, ctx: Context) -> Prediction | None:
-        """:meth:`predict` through the compiled kernels: the same steps, each one call (the weights of
-        step 2 computed at once for every first movement)."""
-        S, k, L, A, metric = self.S, self.k, ctx.length, self.A, self._metric_code
-        b = self.memory.blocks[ctx.moves[0]]
+        """:meth:`predict` through the compiled kernels: the same steps in one call
+        (:func:`esmc_agent.kernels.predict_step`)."""
+        m = ctx.moves[0]
+        b = self.memory.blocks[m]
         if b.n == 0:
             return None
-        ccodes = np.array(ctx.codes, np.int64)
-        second = self.T == 2
+        L, second = ctx.length, self.T == 2
         levels = self._levels.get((L, second))
         if levels is None:
-            levels = self._levels[L, second] = np.tile(np.arange(L), 1 + A * second)
-        Wall = self._weights_compiled(ctx, second, levels)
-        W = np.ascontiguousarray(Wall[:L, :L].reshape(L, L * S))
-        W2 = Wall[L:].reshape(A if second else 0, L, (self.H + 1) * S)
-        sb = self._sorted[ctx.moves[0]]
+            levels = self._levels[L, second] = np.tile(np.arange(L), 1 + self.A * second)
+        rows = self._weight_rows(ctx, second)
+        sb = self._sorted[m]
         if sb.stale(b):
             sb.refresh(b, max(int(bb.t[bb.n - 1]) for bb in self.memory.blocks if bb.n) - 2)
-        threads = self.threads if b.n > self.parallel_min else 1  # a small block: not worth starting threads
-        scan = kernels.scan_block if threads == 1 else kernels.scan_block_parallel
-        level, col, dist, lo, hi = scan(b.X, b.codes, b.n, sb.X, sb.codes, sb.orig, sb.m1, ctx.obs, ccodes, S, W, k,
-                                        metric, A, threads)
-        if level.size == 0:
+        blocks = self.memory.blocks
+        first, second_moves, values, hstar, n_similar, max_d, u0, _ = kernels.predict_step(
+            b.X, b.codes, b.m1, b.m2, b.u0, b.u1, b.u2, b.n, sb.X, sb.codes, sb.orig, sb.m1, sb.m2, ctx.obs,
+            np.array(ctx.codes, np.int64), rows, levels, *self.windows.sums(), self.scaler.inv_range, ZERO_VARIANCE,
+            self.S, self.k, self.T, self._metric_code, tuple([bb.X for bb in blocks]),
+            tuple([bb.codes[0] for bb in blocks]), tuple([bb.m1 for bb in blocks]), tuple([bb.u1 for bb in blocks]),
+            tuple([bb.n for bb in blocks]), self.threads if b.n > self.parallel_min else 1)  # small: one thread
+        if n_similar == 0:
             return None
-        hstar, q, qa, max_d, longest = kernels.branches(level, col, dist, b.m1, A)
-        max_d = float(np.sqrt(max_d)) if self.metric == "euclidean" else float(max_d)
-        u1 = b.u1[q]
-        groups = [a for a in range(A) if hstar[a] >= 0]
-        hs = [int(hstar[a]) for a in groups]
-        parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        if second:
-            for a, h in zip(groups, hs):
-                if h == 0:  # the chained context is (a o1): the eSMCs of block a
-                    bb, sel = self.memory.blocks[a], np.flatnonzero(qa == a)
-                    Q = np.ascontiguousarray(b.X[:S, q[sel]].T)
-                    qi, m2, u2 = kernels.one_step_matches(bb.X, bb.codes[0], bb.m1, bb.u1, bb.n, S,
-                                                          W2[a, 0, :S], Q, k, metric)
-                    parts.append((sel[qi], m2, u2))
-            if max(hs) > 0:
-                W0 = W2[:, :, :S] if self.metric != "euclidean" else np.sqrt(W2[:, :, :S])
-                chained = kernels.chained_matches if threads == 1 else kernels.chained_matches_parallel
-                parts.append(chained(b.X, b.codes, b.m1, b.m2, b.u2, b.n, sb.X, sb.orig, sb.m2, lo, hi, ctx.obs,
-                                     ccodes, S, hstar, W2, np.ascontiguousarray(W0), q, qa, k, metric, threads))
-        if len(parts) == 1:
-            qi, m2, u2 = parts[0]
-        elif parts:
-            qi, m2, u2 = (np.concatenate(x) for x in zip(*parts))
-        else:
-            qi, m2, u2 = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-        firsts, seconds, values = kernels.plan_values(qa, u1, self.T, qi, m2, u2, self.base)
-        u0 = b.u0[col[longest:]]
-        return Prediction(first=firsts, second=seconds, values=values, level=dict(zip(groups, hs)),
-                          n_similar=int(level.size), max_distance=max_d,
-                          u_estimate=float(np.add.reduce(u0) / u0.size))  # as u0.mean(), without its Python layer
+        return Prediction(first=first, second=second_moves, values=values,
+                          level={a: h for a, h in enumerate(hstar.tolist()) if h >= 0}, n_similar=n_similar,
+                          max_distance=max_d, u0=u0)
 
     def _second_step(self, b: Block, A: np.ndarray, ctx: Context, members: np.ndarray, hstar: np.ndarray,
                      q: np.ndarray, qa: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

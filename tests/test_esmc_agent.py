@@ -224,3 +224,34 @@ def test_callback_stops_and_log_has_info_terms():
     np.testing.assert_array_equal(log["utility_terms.bumper"], (log["action"] == 1).astype(float))
     assert set(log["branch_name"]) <= set(BRANCHES)
     assert log["n_similar"][-1] == 40 and log["max_distance"][-1] == 0.0  # k = 10 for each of h = 0..3
+
+
+def test_step_log_rows_across_its_buffer():
+    """The log buffers its fixed columns (esmc_agent.log.FLUSH rows at a time): every row comes back with
+    its value and dtype, read mid-buffer or after, and an info term first seen late is nan before."""
+    from esmc_agent.log import COLUMNS, FLUSH, StepLog
+
+    log = StepLog(2)
+    n = 2 * FLUSH + 37
+    for i in range(n):
+        info = {"x": float(i), "terms": {"a": -i}} if i >= FLUSH + 5 else {"x": float(i)}
+        log.append(np.array([i, -i], np.float32), info, i % 4, 0.5 * i, -0.25 * i, i % 5, i, i / 7, -i / 3, i / n,
+                   i % 4 - 1, i % 11 == 0, i % 13 == 0)
+        if i in (10, FLUSH - 1, FLUSH, n - 1):  # reading flushes the buffer; appending goes on
+            out = log.as_arrays()
+            assert len(out["action"]) == i + 1 == len(log)
+    i = np.arange(n)
+    assert {name: out[name].dtype for name in COLUMNS} == {name: np.dtype(t) for name, t in COLUMNS.items()}
+    np.testing.assert_array_equal(out["action"], i % 4)
+    np.testing.assert_array_equal(out["reward"], 0.5 * i)
+    np.testing.assert_array_equal(out["n_similar"], i)
+    np.testing.assert_array_equal(out["max_distance"], i / 7)
+    np.testing.assert_array_equal(out["plan_history"], i % 4 - 1)
+    np.testing.assert_array_equal(out["terminated"], i % 11 == 0)
+    np.testing.assert_array_equal(out["truncated"], i % 13 == 0)
+    np.testing.assert_array_equal(out["branch_name"], np.array(BRANCHES)[i % 5])
+    np.testing.assert_array_equal(out["obs"][:, 1], -i)
+    np.testing.assert_array_equal(out["x"], i.astype(float))
+    late = i >= FLUSH + 5
+    assert np.isnan(out["terms.a"][~late]).all()
+    np.testing.assert_array_equal(out["terms.a"][late], -i[late])

@@ -86,16 +86,16 @@ def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, thre
 
     assert agent.threads == threads
     planner.parallel_min = 0  # threads from the first sorted copy on
-    calls = {"scan_block_parallel": 0, "chained_matches_parallel": 0}
-    for name in calls:
-        def counted(*args, _name=name, _kernel=getattr(kernels, name)):
-            calls[_name] += 1
-            return _kernel(*args)
-        monkeypatch.setattr(kernels, name, counted)
+    on_threads = []
+
+    def counted(*args, _kernel=kernels.predict_step):
+        on_threads.append(args[-1] > 1)  # predict_step runs the scans' parallel twins on more than 1
+        return _kernel(*args)
+
+    monkeypatch.setattr(kernels, "predict_step", counted)
     agent.learn(4200, callback=check)
     assert sum(checked) > 150
-    if threads > 1:  # the parallel twins ran
-        assert calls["scan_block_parallel"] > 1000 and calls["chained_matches_parallel"] > 100, calls
+    assert sum(on_threads) > (1000 if threads > 1 else -1) and (threads > 1 or not any(on_threads))
     assert min(sb.covered for sb in planner._sorted) > 3 * kernels.CHUNK
 
 
@@ -196,28 +196,30 @@ def test_threads_learn_the_same_and_bad_threads_are_rejected():
 @needs_numba
 @pytest.mark.parametrize("metric", ["correlation", "euclidean", "exact"])
 def test_parallel_twins_return_exactly_what_the_serial_kernels_do(metric, monkeypatch):
-    """The kernels' parallel twins, on 2, 3 and 5 shares (more shares than numba's pool is allowed),
-    return arrays equal to the serial ones on the calls of a run, with many distance ties (3 levels)."""
+    """The whole compiled prediction with the scans' parallel twins, on 2, 3 and 5 shares (more shares
+    than numba's pool is allowed), returns arrays equal to the serial one on the calls of a run, with many
+    distance ties (3 levels)."""
     env = RandomEnv(n_obs=3, n_moves=2, levels=3, p_end=0.01)
     agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=3)
-    calls = {"scan_block": [], "chained_matches": []}
-    for name in calls:
-        def recorded(*args, _name=name, _kernel=getattr(kernels, name)):
-            if agent.num_timesteps >= 2500 and agent.num_timesteps % 5 == 0:
-                calls[_name].append(args)
-            return _kernel(*args)
-        monkeypatch.setattr(kernels, name, recorded)
+    agent._planner.parallel_min = 0
+    calls = []
+
+    def recorded(*args, _kernel=kernels.predict_step):
+        if agent.num_timesteps >= 2500 and agent.num_timesteps % 5 == 0:
+            calls.append([a.copy() if isinstance(a, np.ndarray) else a for a in args])  # the windows change
+        return _kernel(*args)
+
+    monkeypatch.setattr(kernels, "predict_step", recorded)
     agent.learn(3200)
     monkeypatch.undo()
-    assert len(calls["scan_block"]) > 100 and len(calls["chained_matches"]) > 50
-    ties = 0
-    for name, recorded_calls in calls.items():
-        serial, parallel = getattr(kernels, name), getattr(kernels, name + "_parallel")
-        for args in recorded_calls:
-            expected = serial(*args[:-1], 1)
-            if name == "scan_block":
-                ties += len(expected[2]) - len(np.unique(expected[2]))
-            for threads in (2, 3, 5):
-                got = parallel(*args[:-1], threads)
-                assert all(np.array_equal(e, g) for e, g in zip(expected, got)), (name, threads)
+    assert len(calls) > 100
+    ties = chained = 0
+    for args in calls:
+        expected = kernels.predict_step(*args[:-1], 1)
+        ties += len(expected[-1]) - len(np.unique(expected[-1]))
+        chained += int(expected[3].max() > 0)  # a group of history length >= 1: chained_matches ran
+        for threads in (2, 3, 5):
+            got = kernels.predict_step(*args[:-1], threads)
+            assert all(np.array_equal(e, g) for e, g in zip(expected, got)), threads
     assert ties > 100  # equal distances, where the tie rule (the later column) decides
+    assert chained > 50

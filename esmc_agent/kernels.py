@@ -96,9 +96,11 @@ def _entry(x, q, metric):
     return a * a if metric == EUCLIDEAN else abs(a)
 
 
-#: columns per chunk of a scan: each row is streamed over a chunk once, its entries computed once and
-#: added into every sum that uses them, the columns vectorised (sums run in order of entries)
-CHUNK = 512
+#: columns per chunk of a scan (the kernels' ``chunk``): each row is streamed over a chunk once, its
+#: entries computed once and added into every sum that uses them, the columns vectorised (sums run in order
+#: of entries). Measured at 1e6 stored eSMCs (paired per-step times, same fill and trajectory): 8192 took
+#: 0.76-0.85 of the step time of 512, 4096 0.90, 16384 0.93; at 4e4 and 1e3 0.98-0.99 (neutral).
+CHUNK = 8192
 
 
 @_jit
@@ -229,25 +231,25 @@ def _merge(TD, TC, TN, k):
 
 
 @_jit
-def _scan_tasks(lo, hi, n_sorted, n, L, n_moves):
+def _scan_tasks(lo, hi, n_sorted, n, L, n_moves, chunk):
     """The chunks of a step-1 scan as tasks (movement v or -1 for the tail, first column, end)."""
     count = 0
     for v in range(n_moves):
-        count += (hi[v, 0] - lo[v, 0] + CHUNK - 1) // CHUNK
-    count += (n - n_sorted + CHUNK - 1) // CHUNK
+        count += (hi[v, 0] - lo[v, 0] + chunk - 1) // chunk
+    count += (n - n_sorted + chunk - 1) // chunk
     tasks = np.empty((count, 3), np.int64)
     i = 0
     for v in range(n_moves):
-        for j0 in range(lo[v, 0], hi[v, 0], CHUNK):
-            tasks[i, 0], tasks[i, 1], tasks[i, 2] = v, j0, min(j0 + CHUNK, hi[v, 0])
+        for j0 in range(lo[v, 0], hi[v, 0], chunk):
+            tasks[i, 0], tasks[i, 1], tasks[i, 2] = v, j0, min(j0 + chunk, hi[v, 0])
             i += 1
-    for j0 in range(n_sorted, n, CHUNK):
-        tasks[i, 0], tasks[i, 1], tasks[i, 2] = -1, j0, min(j0 + CHUNK, n)
+    for j0 in range(n_sorted, n, chunk):
+        tasks[i, 0], tasks[i, 1], tasks[i, 2] = -1, j0, min(j0 + chunk, n)
         i += 1
     return tasks
 
 
-def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, n_moves, threads):
+def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, n_moves, chunk, threads):
     """Step 1: the k nearest completed eSMCs of the current context, for every history length h < L.
 
     The block's first ``orig.size`` columns are read from its sorted copy (Xs, codes_s, orig, m1s; see
@@ -260,6 +262,7 @@ def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
     :param ccodes: the current sequence codes for h = 0 .. L-1. :param S: channels per observation.
     :param W: float32 weights (L, L * S), row h nonzero over its (h + 1) * S entries.
     :param k: matches per history length. :param metric: a metric code. :param n_moves: movements.
+    :param chunk: columns per chunk (:data:`CHUNK`; smaller in tests, for many chunks on small blocks).
     :param threads: the threads to spread the chunks over (the ``_parallel`` twin; the serial one runs
         them in order, with 1): each thread keeps its own k nearest per level over a contiguous share of
         the chunks, merged at the end by the same order (distance, then the later column), so the result
@@ -269,7 +272,7 @@ def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
     """
     L = ccodes.size
     lo, hi = _ranges(codes_s, m1s, ccodes, n_moves)
-    tasks = _scan_tasks(lo, hi, orig.size, n, L, n_moves)
+    tasks = _scan_tasks(lo, hi, orig.size, n, L, n_moves, chunk)
     nt = tasks.shape[0]
     P = max(1, min(threads, nt))  # one contiguous share of the chunks per thread
     TD = np.empty((P, L, k), np.float32)
@@ -277,11 +280,11 @@ def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
     TN = np.zeros((P, L), np.int64)
     for th in prange(P):
         bd, bc, cnt = TD[th], TC[th], TN[th]
-        acc = np.empty((L, CHUNK), np.float32)
+        acc = np.empty((L, chunk), np.float32)
         rows = np.empty(L, np.int64)
         starts = np.empty(L, np.int64)
         ends = np.empty(L, np.int64)
-        depth = np.empty(CHUNK, np.int64)
+        depth = np.empty(chunk, np.int64)
         none = np.empty(0, np.int64)
         for t in range(th * nt // P, (th + 1) * nt // P):
             v, j0, j1 = tasks[t, 0], tasks[t, 1], tasks[t, 2]
@@ -412,7 +415,7 @@ def _gather(cnt, bc, moves, utils):
 
 
 def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0,
-                     Qcol, qa, k, metric, threads):
+                     Qcol, qa, k, metric, chunk, threads):
     """Step 2 for the groups of history length h >= 1: the k nearest successors of every branch.
 
     A candidate c of group (a, h) is a completed eSMC of (m(t), ..., m(t-h+1)) whose next movement is a
@@ -426,6 +429,7 @@ def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, 
     :param W2: the weights, float32 (n_moves, L, (H + 1) * S): [a, h] those of (a, m(t), ..., m(t-h+1)).
     :param W0: the one-step factors, float32 (n_moves, L, S) (sqrt of the weights for euclidean).
     :param Qcol: each branch's column (its o1 is X[:S, Qcol]). :param qa: each branch's first movement.
+    :param chunk: as :func:`scan_block`.
     :param threads: as :func:`scan_block` (contiguous shares of the chunks of every group, merged).
     :return: (branch, m2, u2) of every match, by branch, nearest first.
     """
@@ -435,18 +439,18 @@ def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, 
     count = 0
     for a in range(n_moves):
         if hstar[a] >= 1:
-            count += (hi[a, hstar[a] - 1] - lo[a, hstar[a] - 1] + CHUNK - 1) // CHUNK + (n_tail + CHUNK - 1) // CHUNK
+            count += (hi[a, hstar[a] - 1] - lo[a, hstar[a] - 1] + chunk - 1) // chunk + (n_tail + chunk - 1) // chunk
     tasks = np.empty((count, 4), np.int64)  # group a, tail or not, first column, end
     i = 0
     for a in range(n_moves):
         h = hstar[a]
         if h < 1:
             continue
-        for j0 in range(lo[a, h - 1], hi[a, h - 1], CHUNK):
-            tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 0, j0, min(j0 + CHUNK, hi[a, h - 1])
+        for j0 in range(lo[a, h - 1], hi[a, h - 1], chunk):
+            tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 0, j0, min(j0 + chunk, hi[a, h - 1])
             i += 1
-        for j0 in range(orig.size, n, CHUNK):
-            tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 1, j0, min(j0 + CHUNK, n)
+        for j0 in range(orig.size, n, chunk):
+            tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 1, j0, min(j0 + chunk, n)
             i += 1
     gstart = np.zeros(n_moves + 1, np.int64)  # the branches by group: order[gstart[a] : gstart[a + 1]]
     for i in range(nb):
@@ -464,18 +468,21 @@ def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, 
         a = qa[i]
         for s in range(S):
             Qws[r, s] = X[s, Qcol[i]] * W0[a, hstar[a], s]
+    widest = 0  # the most branches in a group
+    for a in range(n_moves):
+        widest = max(widest, gstart[a + 1] - gstart[a])
     P = max(1, min(threads, count))  # one contiguous share of the chunks per thread
     TD = np.empty((P, nb, k), np.float32)
     TC = np.empty((P, nb, k), np.int64)
     TN = np.zeros((P, nb), np.int64)
     for th in prange(P):
         bd, bc, cnt = TD[th], TC[th], TN[th]
-        acc = np.empty((1, CHUNK), np.float32)
-        depth = np.empty(CHUNK, np.int64)
+        acc = np.empty((1, chunk), np.float32)
+        depth = np.empty(chunk, np.int64)
         rows = np.empty(1, np.int64)
-        ok = np.empty(CHUNK, np.bool_)
+        ok = np.empty(chunk, np.bool_)
         none = np.empty(0, np.int64)
-        part_d = np.empty((nb, CHUNK), np.float32)
+        part_d = np.empty((widest, chunk), np.float32)
         group = -1
         worst = np.float32(np.inf)
         for t in range(th * count // P, (th + 1) * count // P):
@@ -521,20 +528,21 @@ chained_matches, chained_matches_parallel = _serial_and_parallel(_chained_matche
 
 
 @_jit
-def one_step_matches(X, codes0, m1, u1, n, S, w0, Q, k, metric):
+def one_step_matches(X, codes0, m1, u1, n, S, w0, Q, k, metric, chunk):
     """Step 2 for a group of history length 0: the k nearest eSMCs of block a to each branch's o1.
 
     :param X, codes0, m1, u1, n: block a (its contexts, level-0 codes, completions, used columns).
     :param w0: the weights of sequence (a), float32 (S,). :param Q: the branches' o1, float32 (nq, S).
+    :param chunk: columns per chunk, as :func:`scan_block`.
     :return: (row of Q, m2, u2) of every match, by row, nearest first.
     """
     nq = Q.shape[0]
     bd = np.empty((nq, k), np.float32)
     bc = np.empty((nq, k), np.int64)
     cnt = np.zeros(nq, np.int64)
-    acc = np.empty((nq, CHUNK), np.float32)
-    for j0 in range(0, n, CHUNK):
-        m = min(CHUNK, n - j0)
+    acc = np.empty((nq, chunk), np.float32)
+    for j0 in range(0, n, chunk):
+        m = min(chunk, n - j0)
         acc[:, :m] = 0
         for s in range(S):  # o(t) of each column, row by row, for all the branches
             xr = X[S + s, j0 : j0 + m]
@@ -740,7 +748,7 @@ def sequence_weights(rows, levels, count, U2, S3, fresh, abs_r, inv_range, metri
 @_jit
 def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q, ccodes, rows, levels,
                  count, U2, S3, fresh, abs_r, inv_range, zero_variance, S, k, T, metric,
-                 blocks_X, blocks_codes0, blocks_m1, blocks_u1, blocks_n, threads):
+                 blocks_X, blocks_codes0, blocks_m1, blocks_u1, blocks_n, chunk, threads):
     """The compiled planner's whole prediction in one call: the weights (:func:`sequence_weights`), step 1
     (:func:`scan_block`), the branches (:func:`branches`), step 2 (:func:`one_step_matches` for the
     groups of history length 0, then :func:`chained_matches`) and the plans (:func:`plan_values`), in
@@ -753,6 +761,7 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
     :param count, U2, S3, fresh, abs_r: the correlation windows' sums (``CorrelationWindows.sums()``).
     :param blocks_X, blocks_codes0, blocks_m1, blocks_u1, blocks_n: every block's contexts, level-0
         codes, m1, u1 and used columns, by movement (for the groups of history length 0).
+    :param chunk: columns per chunk of the scans (:data:`CHUNK`).
     :param threads: 1 for the serial scans, more for their parallel twins.
     :return: (first movements, second movements, values) of the plans; the history length predicting
         each first movement (-1: none); the number of similar eSMCs (0: no prediction); their largest
@@ -781,10 +790,10 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
                 W0[a, h, s] = np.sqrt(W2[a, h, s]) if metric == EUCLIDEAN else W2[a, h, s]
     if threads == 1:
         level, col, dist, lo, hi = scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
-                                              n_moves, 1)
+                                              n_moves, chunk, 1)
     else:
         level, col, dist, lo, hi = scan_block_parallel(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k,
-                                                       metric, n_moves, threads)
+                                                       metric, n_moves, chunk, threads)
     hstar = np.full(n_moves, -1, np.int64)
     if level.size == 0:
         empty = np.zeros(0, np.int64)
@@ -810,17 +819,17 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
                     Q[r, s] = X[s, qcol[sel[r]]]
             w0 = np.ascontiguousarray(W2[a, 0, :S])
             pi, pm, pu = one_step_matches(blocks_X[a], blocks_codes0[a], blocks_m1[a], blocks_u1[a], blocks_n[a], S,
-                                          w0, Q, k, metric)
+                                          w0, Q, k, metric, chunk)
             for j in range(pi.size):
                 qi[c], mm[c], uu[c] = sel[pi[j]], pm[j], pu[j]
                 c += 1
         if deepest > 0:
             if threads == 1:
                 pi, pm, pu = chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2,
-                                             W0, qcol, qa, k, metric, 1)
+                                             W0, qcol, qa, k, metric, chunk, 1)
             else:
                 pi, pm, pu = chained_matches_parallel(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S,
-                                                      hstar, W2, W0, qcol, qa, k, metric, threads)
+                                                      hstar, W2, W0, qcol, qa, k, metric, chunk, threads)
             for j in range(pi.size):
                 qi[c], mm[c], uu[c] = pi[j], pm[j], pu[j]
                 c += 1

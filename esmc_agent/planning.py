@@ -41,7 +41,7 @@ from .memory import Block, Memory
 CHUNK = 1 << 20
 #: records a block needs before its scans run on threads (``threads`` > 1): below, one thread is faster
 #: (measured: 0.15 ms a step on 1 thread, 0.19 ms on 2, at 1e3 stored eSMCs)
-PARALLEL_MIN = 2 * kernels.CHUNK
+PARALLEL_MIN = 1024
 
 
 @dataclass
@@ -95,6 +95,7 @@ class Planner:
         self.compiled = kernels.AVAILABLE
         self.threads = 1  # threads of the compiled scans (see ESMCAgent.threads)
         self.parallel_min = PARALLEL_MIN
+        self.chunk = kernels.CHUNK  # columns per chunk of the compiled scans (tests use smaller ones)
         self._metric_code = kernels.METRIC_CODES[metric]
         self._sorted = [layout.SortedBlock(self.S, self.H) for _ in range(self.A)]
         self._levels: dict[tuple[int, bool], np.ndarray] = {}  # history lengths of the weight rows, by (L, T == 2)
@@ -189,7 +190,8 @@ class Planner:
             np.array(ctx.codes, np.int64), rows, levels, *self.windows.sums(), self.scaler.inv_range, ZERO_VARIANCE,
             self.S, self.k, self.T, self._metric_code, tuple([bb.X for bb in blocks]),
             tuple([bb.codes[0] for bb in blocks]), tuple([bb.m1 for bb in blocks]), tuple([bb.u1 for bb in blocks]),
-            tuple([bb.n for bb in blocks]), self.threads if b.n > self.parallel_min else 1)  # small: one thread
+            tuple([bb.n for bb in blocks]), self.chunk,
+            self.threads if b.n > self.parallel_min else 1)  # a small block: not worth starting threads
         if n_similar == 0:
             return None
         return Prediction(first=first, second=second_moves, values=values,

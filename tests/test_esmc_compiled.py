@@ -86,6 +86,7 @@ def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, thre
 
     assert agent.threads == threads
     planner.parallel_min = 0  # threads from the first sorted copy on
+    planner.chunk = 256  # many chunks per block
     on_threads = []
 
     def counted(*args, _kernel=kernels.predict_step):
@@ -96,7 +97,7 @@ def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, thre
     agent.learn(4200, callback=check)
     assert sum(checked) > 150
     assert sum(on_threads) > (1000 if threads > 1 else -1) and (threads > 1 or not any(on_threads))
-    assert min(sb.covered for sb in planner._sorted) > 3 * kernels.CHUNK
+    assert min(sb.covered for sb in planner._sorted) > 3 * planner.chunk
 
 
 @needs_numba
@@ -202,6 +203,7 @@ def test_parallel_twins_return_exactly_what_the_serial_kernels_do(metric, monkey
     env = RandomEnv(n_obs=3, n_moves=2, levels=3, p_end=0.01)
     agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=3)
     agent._planner.parallel_min = 0
+    agent._planner.chunk = 128  # many chunks to share out
     calls = []
 
     def recorded(*args, _kernel=kernels.predict_step):

@@ -263,7 +263,8 @@ class ESMCAgent:
     def _record(self, ctx: Context, m: int, x32: np.ndarray, u: float) -> None:
         """Push (m, o(t+1)) into the context, record this step's eSMCs, complete the previous step's with
         (m, o(t+1), u) and note m, u as m(t+2), u(t+2) in the one before, and update the correlation windows:
-        on the numpy path one method each, compiled in one call (:func:`esmc_agent.kernels.record_step`)."""
+        on the numpy path one method each, compiled (where the windows are, ``CorrelationWindows.compiled``)
+        in one call (:func:`esmc_agent.kernels.record_step`)."""
         mem, win, prev, prev2 = self.memory, self._windows, ctx.prev, ctx.prev2
         if not win.compiled:
             ctx.push(m, x32)
@@ -279,7 +280,7 @@ class ESMCAgent:
             b = mem.blocks[m]
             col = mem.reserve(m, u)
             pb, pcol, pcodes = (mem.blocks[prev[0]], prev[1], prev[2]) if prev is not None else (b, -1, [])
-            ppb, ppcol = (mem.blocks[prev2[0]], prev2[1]) if prev is not None and prev2 is not None else (b, -1)
+            ppb, ppcol = (mem.blocks[prev2[0]], prev2[1]) if prev2 is not None else (b, -1)
             wrapped = kernels.record_step(ctx.obs, x32, b.X, b.u0, b.t, col, u, self.num_timesteps, pb.X, pb.m1,
                                           pb.u1, pb.codes, pcol, np.array(pcodes, np.int64), mem.sizes, ppb.m2,
                                           ppb.u2, ppcol, m, rows, win.ref_x, win.ref_u, win.ring, win.pos, win.count,

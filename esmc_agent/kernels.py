@@ -4,9 +4,10 @@ Each kernel does in one call what the numpy path does in tens to hundreds of sma
 the step-1 scan of the current block (:func:`scan_block`), the step-2 matches of chained contexts
 (:func:`chained_matches`, :func:`one_step_matches`), the values of the candidate plans
 (:func:`plan_values`), the distance weights (:func:`sequence_weights`) and the correlation window
-updates (:func:`window_update`). Per step the agent makes two calls: :func:`predict_step` (weights,
-scans and plans) and :func:`record_step` (the step's writes to the context, memory and windows), so
-that little Python runs between the compiled loops. Scans run over chunks of columns, row by row, so
+updates (:func:`window_update`). Per step the agent makes two main calls: :func:`predict_step`
+(weights, scans and plans) and :func:`record_step` (the step's writes to the context, memory and
+windows), so that little Python runs between the compiled loops (and :func:`within` checks each
+observation's bounds). Scans run over chunks of columns, row by row, so
 that the columns of a chunk are independent, vectorised sums, and over the ranges of a block's sorted
 copy (:mod:`~esmc_agent.layout`) where the matching columns are contiguous.
 
@@ -280,11 +281,11 @@ def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
     TN = np.zeros((P, L), np.int64)
     for th in prange(P):
         bd, bc, cnt = TD[th], TC[th], TN[th]
-        acc = np.empty((L, chunk), np.float32)
+        acc = np.empty((L, min(chunk, n)), np.float32)  # a task has at most that many columns
         rows = np.empty(L, np.int64)
         starts = np.empty(L, np.int64)
         ends = np.empty(L, np.int64)
-        depth = np.empty(chunk, np.int64)
+        depth = np.empty(min(chunk, n), np.int64)
         none = np.empty(0, np.int64)
         for t in range(th * nt // P, (th + 1) * nt // P):
             v, j0, j1 = tasks[t, 0], tasks[t, 1], tasks[t, 2]
@@ -477,12 +478,13 @@ def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, 
     TN = np.zeros((P, nb), np.int64)
     for th in prange(P):
         bd, bc, cnt = TD[th], TC[th], TN[th]
-        acc = np.empty((1, chunk), np.float32)
-        depth = np.empty(chunk, np.int64)
+        width = min(chunk, n)  # a task has at most that many columns
+        acc = np.empty((1, width), np.float32)
+        depth = np.empty(width, np.int64)
         rows = np.empty(1, np.int64)
-        ok = np.empty(chunk, np.bool_)
+        ok = np.empty(width, np.bool_)
         none = np.empty(0, np.int64)
-        part_d = np.empty((widest, chunk), np.float32)
+        part_d = np.empty((widest, width), np.float32)
         group = -1
         worst = np.float32(np.inf)
         for t in range(th * count // P, (th + 1) * count // P):
@@ -540,7 +542,7 @@ def one_step_matches(X, codes0, m1, u1, n, S, w0, Q, k, metric, chunk):
     bd = np.empty((nq, k), np.float32)
     bc = np.empty((nq, k), np.int64)
     cnt = np.zeros(nq, np.int64)
-    acc = np.empty((nq, chunk), np.float32)
+    acc = np.empty((nq, min(chunk, n)), np.float32)
     for j0 in range(0, n, chunk):
         m = min(chunk, n - j0)
         acc[:, :m] = 0
@@ -788,12 +790,11 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
                     W2[a, h, tau * S + s] = Wall[L + a * L + h, tau, s]
             for s in range(S):
                 W0[a, h, s] = np.sqrt(W2[a, h, s]) if metric == EUCLIDEAN else W2[a, h, s]
+    scan_args = (X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, n_moves, chunk, threads)
     if threads == 1:
-        level, col, dist, lo, hi = scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
-                                              n_moves, chunk, 1)
+        level, col, dist, lo, hi = scan_block(*scan_args)
     else:
-        level, col, dist, lo, hi = scan_block_parallel(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k,
-                                                       metric, n_moves, chunk, threads)
+        level, col, dist, lo, hi = scan_block_parallel(*scan_args)
     hstar = np.full(n_moves, -1, np.int64)
     if level.size == 0:
         empty = np.zeros(0, np.int64)
@@ -824,12 +825,12 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
                 qi[c], mm[c], uu[c] = sel[pi[j]], pm[j], pu[j]
                 c += 1
         if deepest > 0:
+            chained_args = (X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0, qcol, qa, k,
+                            metric, chunk, threads)
             if threads == 1:
-                pi, pm, pu = chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2,
-                                             W0, qcol, qa, k, metric, chunk, 1)
+                pi, pm, pu = chained_matches(*chained_args)
             else:
-                pi, pm, pu = chained_matches_parallel(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S,
-                                                      hstar, W2, W0, qcol, qa, k, metric, chunk, threads)
+                pi, pm, pu = chained_matches_parallel(*chained_args)
             for j in range(pi.size):
                 qi[c], mm[c], uu[c] = pi[j], pm[j], pu[j]
                 c += 1

@@ -25,6 +25,8 @@ COLUMNS: dict[str, type] = {
 }
 
 
+_FIXED = {name: dtype for name, dtype in COLUMNS.items() if name != "action"}  # the columns kept in float64
+
 #: fixed rows buffered in a list before they are written into the arrays (a tuple per step is cheaper
 #: than a row of numpy writes)
 FLUSH = 256
@@ -38,11 +40,12 @@ class StepLog:
 
     def __init__(self, n_obs: int) -> None:
         self.n = 0
-        self._fixed = np.zeros((0, len(COLUMNS)))  # the fixed columns as float64 (their values are exact there)
+        self._action = np.zeros(0, np.int64)  # the env action (any int64, so not in _fixed)
+        self._fixed = np.zeros((0, len(COLUMNS) - 1))  # the other fixed columns as float64 (exact there)
         self._pending: list[tuple] = []  # the last rows, not yet in _fixed
         self._obs = np.zeros((0, n_obs), np.float32)
         self._info: dict[str, np.ndarray] = {}
-        self._names: dict[tuple[str, str], str] = {}  # (key, sub) -> "key.sub"
+        self._names: dict[tuple, str] = {}  # (key, sub, their types) -> "key.sub"
 
     def append(self, obs: np.ndarray, info: dict, action: int, reward: float, utility: float, branch: int,
                n_similar: int, max_distance: float, value: float, p_execute: float, plan_history: int,
@@ -56,22 +59,24 @@ class StepLog:
         i = self.n
         if i == self._obs.shape[0]:
             self._obs = ensure_capacity(self._obs, i + 1, axis=0)
+            self._action = ensure_capacity(self._action, i + 1)
             self._info = {name: ensure_capacity(a, i + 1, fill=np.nan) for name, a in self._info.items()}
         self._obs[i] = obs
+        self._action[i] = action
         for key, v in info.items():
             if isinstance(v, dict):
                 names = self._names
                 for sub, w in v.items():
-                    name = names.get((key, sub))
+                    name = names.get((key, sub, type(key), type(sub)))  # 1 and True are equal keys
                     if name is None:
-                        name = names[key, sub] = f"{key}.{sub}"
+                        name = names[key, sub, type(key), type(sub)] = f"{key}.{sub}"
                     self._put(name, w, i)
             else:
                 self._put(key, v, i)
         self.n = i + 1
         pending = self._pending
-        pending.append((action, reward, utility, branch, n_similar, max_distance, value, p_execute, plan_history,
-                        terminated, truncated))
+        pending.append((reward, utility, branch, n_similar, max_distance, value, p_execute, plan_history, terminated,
+                        truncated))
         if len(pending) == FLUSH:
             self._flush()
 
@@ -99,7 +104,9 @@ class StepLog:
     def _columns(self) -> dict[str, np.ndarray]:
         """:return: the fixed columns of rows 0 .. n - 1, each in its dtype (new arrays)."""
         self._flush()
-        return {name: self._fixed[: self.n, j].astype(dtype) for j, (name, dtype) in enumerate(COLUMNS.items())}
+        out = {"action": self._action[: self.n].copy()}
+        out.update({name: self._fixed[: self.n, j].astype(dtype) for j, (name, dtype) in enumerate(_FIXED.items())})
+        return out
 
     def as_arrays(self) -> dict[str, np.ndarray]:
         """:return: a copy of every column, ``obs`` (n, S), and ``branch_name`` (strings from :data:`BRANCHES`)."""
@@ -121,8 +128,10 @@ class StepLog:
 
     def set_state(self, arrays: dict[str, np.ndarray], info_names: list[str]) -> None:
         """:param arrays: as saved by :meth:`state`. :param info_names: the info columns' names."""
-        self._fixed = np.stack([np.asarray(arrays[f"log/{name}"], np.float64) for name in COLUMNS], axis=1)
+        self._action = np.array(arrays["log/action"], np.int64)
+        self._fixed = np.stack([np.asarray(arrays[f"log/{name}"], np.float64) for name in _FIXED], axis=1).reshape(
+            self._action.size, len(_FIXED))
         self._pending = []
         self._obs = np.array(arrays["log_obs"], np.float32)
         self._info = {name: np.array(arrays[f"log_info/{i}"]) for i, name in enumerate(info_names)}
-        self.n = int(self._fixed.shape[0])
+        self.n = int(self._action.size)

@@ -21,7 +21,8 @@ the eSMCs of block m1.
 
 Two implementations give the same predictions: the numpy path below (``Planner.predict``), and, where
 numba is installed, the compiled kernels of :mod:`~esmc_agent.kernels` on the sorted copies of
-:mod:`~esmc_agent.layout` (``Planner._predict_compiled``: the same steps in one call, :func:`esmc_agent.kernels.predict_step`).
+:mod:`~esmc_agent.layout` (``Planner._predict_compiled``: the same steps in one call,
+:func:`esmc_agent.kernels.predict_step`).
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ from .memory import Block, Memory
 #: entries per temporary array when many queries meet many candidates
 CHUNK = 1 << 20
 #: records a block needs before its scans run on threads (``threads`` > 1): below, one thread is faster
-#: (measured: 0.15 ms a step on 1 thread, 0.19 ms on 2, at 1e3 stored eSMCs)
+#: (measured with 512-column chunks: 0.15 ms a step on 1 thread, 0.19 ms on 2, at 1e3 stored eSMCs; with
+#: 8192-column chunks, blocks of about 2,500 records (1e4 stored) take the same time on 1 and 2 threads)
 PARALLEL_MIN = 1024
 
 

@@ -194,15 +194,36 @@ def test_threads_learn_the_same_and_bad_threads_are_rejected():
         a.threads = kernels.max_threads() + 1
 
 
+def kernel_inputs(args):
+    """The scan_block and chained_matches arguments (threads left off) that predict_step builds from its own
+    (``args``, as recorded); chained is None where step 2 has no group of history length >= 1."""
+    (X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q, ccodes, rows, levels, count, U2, S3, fresh,
+     abs_r, inv_range, zero_variance, S, k, T, metric, bX, bc0, bm1, bu1, bn, chunk, _) = args
+    L, A, H1 = ccodes.size, len(bn), S3.shape[2]
+    Wall = np.empty((rows.size, H1, S), np.float32)
+    kernels.sequence_weights(rows, levels, count, U2, S3, fresh.copy(), abs_r.copy(), inv_range, metric,
+                             zero_variance, Wall)
+    W2 = np.ascontiguousarray(Wall[L:].reshape(A, L, H1 * S))
+    W0 = np.ascontiguousarray(np.sqrt(W2[:, :, :S]) if metric == kernels.EUCLIDEAN else W2[:, :, :S])
+    scan = (X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, np.ascontiguousarray(Wall[:L, :L].reshape(L, L * S)),
+            k, metric, A, chunk)
+    level, col, dist, lo, hi = kernels.scan_block(*scan, 1)
+    if level.size == 0:
+        return scan, None
+    hstar, qcol, qa, _, _ = kernels.branches(level, col, dist, m1, A)
+    if hstar.max() < 1:
+        return scan, None
+    return scan, (X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0, qcol, qa, k, metric, chunk)
+
+
 @needs_numba
 @pytest.mark.parametrize("metric", ["correlation", "euclidean", "exact"])
 def test_parallel_twins_return_exactly_what_the_serial_kernels_do(metric, monkeypatch):
-    """The whole compiled prediction with the scans' parallel twins, on 2, 3 and 5 shares (more shares
-    than numba's pool is allowed), returns arrays equal to the serial one on the calls of a run, with many
-    distance ties (3 levels)."""
+    """The scans' parallel twins, on 2, 3 and 5 shares (more shares than numba's pool is allowed), return
+    arrays equal to the serial ones on the calls of a run, with many distance ties (3 levels); so does the
+    whole compiled prediction (predict_step) with them."""
     env = RandomEnv(n_obs=3, n_moves=2, levels=3, p_end=0.01)
     agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=3)
-    agent._planner.parallel_min = 0
     agent._planner.chunk = 128  # many chunks to share out
     calls = []
 
@@ -215,13 +236,21 @@ def test_parallel_twins_return_exactly_what_the_serial_kernels_do(metric, monkey
     agent.learn(3200)
     monkeypatch.undo()
     assert len(calls) > 100
-    ties = chained = 0
+    ties = chained_calls = 0
     for args in calls:
         expected = kernels.predict_step(*args[:-1], 1)
-        ties += len(expected[-1]) - len(np.unique(expected[-1]))
-        chained += int(expected[3].max() > 0)  # a group of history length >= 1: chained_matches ran
+        scan, chained = kernel_inputs(args)
+        scan_expected = kernels.scan_block(*scan, 1)
+        ties += len(scan_expected[2]) - len(np.unique(scan_expected[2]))
+        chained_expected = None if chained is None else kernels.chained_matches(*chained, 1)
+        chained_calls += chained is not None
         for threads in (2, 3, 5):
             got = kernels.predict_step(*args[:-1], threads)
-            assert all(np.array_equal(e, g) for e, g in zip(expected, got)), threads
+            assert all(np.array_equal(e, g) for e, g in zip(expected, got)), ("predict_step", threads)
+            got = kernels.scan_block_parallel(*scan, threads)
+            assert all(np.array_equal(e, g) for e, g in zip(scan_expected, got)), ("scan_block", threads)
+            if chained is not None:
+                got = kernels.chained_matches_parallel(*chained, threads)
+                assert all(np.array_equal(e, g) for e, g in zip(chained_expected, got)), ("chained_matches", threads)
     assert ties > 100  # equal distances, where the tie rule (the later column) decides
-    assert chained > 50
+    assert chained_calls > 50

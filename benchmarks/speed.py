@@ -1,7 +1,7 @@
 """Speed of the env and the agent, as ratios measured side by side in one run.
 
     python -m benchmarks.speed env [--quick] [--out DIR]
-    python -m benchmarks.speed agent [--quick] [--threads N [N ...]] [--out DIR]
+    python -m benchmarks.speed agent [--quick] [--threads N [N ...]] [--passes N] [--out DIR]
     python -m benchmarks.speed all [--quick]
 
 ``env``: epochs per second of RobotinoBox-v0, its real-time factor (simulated seconds per wall
@@ -119,6 +119,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("results/speed"), help="folder for the JSON results")
     parser.add_argument("--threads", type=int, nargs="+", default=[1],
                         help="agent: ESMCAgent.threads to time at every memory size (default: 1)")
+    parser.add_argument("--passes", type=int, default=1,
+                        help="agent: passes over the same trajectory; each step keeps its fastest (default: 1)")
     args = parser.parse_args(argv)
     if args.target in ("env", "all"):
         env_args = EnvSpeedArgs(epochs=100, rounds=2) if args.quick else EnvSpeedArgs()
@@ -128,8 +130,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.target in ("agent", "all"):
         from benchmarks import speed_agent
 
-        speed_agent.main((["--quick"] if args.quick else []) + ["--out", str(args.out), "--threads"]
-                         + [str(n) for n in args.threads])
+        speed_agent.main((["--quick"] if args.quick else []) + ["--out", str(args.out), "--passes", str(args.passes),
+                          "--threads"] + [str(n) for n in args.threads])
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Speed of the eSMC agent: time per step (act + observe) at 1e3 .. 1e6 stored eSMCs, against the env's step.
 
-    python -m benchmarks.speed_agent [--quick] [--threads N [N ...]] [--out DIR]
+    python -m benchmarks.speed_agent [--quick] [--threads N [N ...]] [--passes N] [--out DIR]
 
 The memory is filled synthetically, by writing records straight into the memory arrays: a template of
 real steps (the correlation agent's own first learning steps in RobotinoBox-v0, so sequences and
@@ -18,6 +18,12 @@ where numba is installed (``esmc_agent.kernels``; ``ESMC_AGENT_NUMBA=0`` forces 
 output says which. The template run comes first, so a first run on a machine also compiles them there.
 ``--threads 1 2`` times each size with each number of threads (``ESMCAgent.threads``), one after the
 other, each on a fresh fill of the same synthetic memory; the rows say which.
+
+``--passes N`` (default 1) times each size and thread count N times, each pass on a fresh fill and the
+same trajectory (the agent and the env are seeded, and the actions are checked to be the same), and
+keeps for every step the fastest of its N passes, for the agent and the env step alike: on a machine
+shared with other work this takes out most of the noise that one pass picks up (its medians are then
+medians of per-step minima, which the output says).
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ class AgentSpeedArgs:
     metric: str = "correlation"
     seed: int = 0
     threads: tuple[int, ...] = (1,)  # ESMCAgent.threads, each timed at every size
+    passes: int = 1  # passes over the same trajectory per size and thread count; each step keeps its fastest
 
 
 class StandInEnv(gym.Env):
@@ -151,10 +158,11 @@ def fill(agent: ESMCAgent, data: dict) -> None:
     agent.num_timesteps = n
 
 
-def time_steps(agent: ESMCAgent, env: gym.Env, args: AgentSpeedArgs) -> tuple[np.ndarray, np.ndarray]:
+def time_steps(agent: ESMCAgent, env: gym.Env, args: AgentSpeedArgs) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """:return: per timed step, the agent's time (act + observe) and the env's; and every action taken."""
     obs, _ = env.reset(seed=args.seed + 1)
     agent.reset_context()
-    t_agent, t_env = [], []
+    t_agent, t_env, actions = [], [], []
     for i in range(args.warmup + args.reps):
         t0 = time.perf_counter()
         a = agent.act(obs)
@@ -163,12 +171,13 @@ def time_steps(agent: ESMCAgent, env: gym.Env, args: AgentSpeedArgs) -> tuple[np
         t2 = time.perf_counter()
         agent.observe(obs, r, term, trunc, info)
         t3 = time.perf_counter()
+        actions.append(int(a))
         if term or trunc:
             obs, _ = env.reset()
         if i >= args.warmup:
             t_agent.append(t1 - t0 + t3 - t2)
             t_env.append(t2 - t1)
-    return np.array(t_agent), np.array(t_env)
+    return np.array(t_agent), np.array(t_env), actions
 
 
 def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
@@ -187,17 +196,27 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
     for size in args.sizes:
         data = synthetic(tpl, size // (ESMCAgent(env).config.history + 1) + 2, env, rng)
         for threads in args.threads:  # each on a fresh copy of the same memory (the timed steps add to it)
-            agent = ESMCAgent(env, metric=args.metric, seed=args.seed, threads=threads)
-            fill(agent, data)
-            stored = int(agent.memory.total)
-            ta, te = time_steps(agent, env, args)
-            rows.append({"stored_esmcs": stored, "threads": threads, "agent_median_ms": 1e3 * float(np.median(ta)),
+            ta = te = first = None
+            for _ in range(args.passes):
+                agent = ESMCAgent(env, metric=args.metric, seed=args.seed, threads=threads)
+                fill(agent, data)
+                stored = int(agent.memory.total)
+                largest = int(max(b.n for b in agent.memory.blocks))
+                a_pass, e_pass, actions = time_steps(agent, env, args)
+                del agent
+                if first is None:
+                    ta, te, first = a_pass, e_pass, actions
+                elif actions != first:
+                    raise RuntimeError("a pass took other actions than the first: the timed run is not reproducible")
+                else:  # each step keeps its fastest pass
+                    ta, te = np.minimum(ta, a_pass), np.minimum(te, e_pass)
+            rows.append({"stored_esmcs": stored, "threads": threads, "passes": args.passes,
+                         "agent_median_ms": 1e3 * float(np.median(ta)),
                          "agent_p95_ms": 1e3 * float(np.percentile(ta, 95)),
                          "env_median_ms": 1e3 * float(np.median(te)),
                          "env_p95_ms": 1e3 * float(np.percentile(te, 95)),
                          "agent_over_env_median": float(np.median(ta) / np.median(te)),
-                         "largest_block": int(max(b.n for b in agent.memory.blocks))})
-            del agent
+                         "largest_block": largest})
     return {"benchmark": "agent_speed", "env": env_name, "metric": args.metric, "args": asdict(args),
             "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "compiled": kernels.AVAILABLE,
             "rows": rows}
@@ -208,11 +227,15 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--quick", action="store_true", help="fewer repetitions, up to 1e5 stored eSMCs")
     parser.add_argument("--threads", type=int, nargs="+", default=[1],
                         help="ESMCAgent.threads to time at every size (default: 1)")
+    parser.add_argument("--passes", type=int, default=1,
+                        help="passes over the same trajectory; each step keeps its fastest (default: 1)")
     parser.add_argument("--out", default="results/speed", help="folder for agent_speed.json")
     ns = parser.parse_args(argv)
     if min(ns.threads) < 1:
         parser.error(f"--threads takes numbers >= 1, got {ns.threads}")
-    result = run(quick=ns.quick, args=AgentSpeedArgs(threads=tuple(ns.threads)))
+    if ns.passes < 1:
+        parser.error(f"--passes takes a number >= 1, got {ns.passes}")
+    result = run(quick=ns.quick, args=AgentSpeedArgs(threads=tuple(ns.threads), passes=ns.passes))
     try:
         from benchmarks.common import library_versions, write_json
 
@@ -221,8 +244,9 @@ def main(argv: list[str] | None = None) -> dict:
     except ImportError:
         path = None
     path_name = "compiled kernels (numba)" if result["compiled"] else "numpy path"
+    passes = result["args"]["passes"]
     print(f"agent step (act + observe) against the env step, {result['env']}, metric {result['metric']}, "
-          f"{path_name}:")
+          f"{path_name}" + (f", each step the fastest of {passes} passes:" if passes > 1 else ":"))
     print(f"{'stored eSMCs':>13} {'threads':>7} {'agent median':>13} {'agent p95':>10} {'env median':>11} "
           f"{'agent/env':>10}")
     for r in result["rows"]:

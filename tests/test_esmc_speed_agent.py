@@ -19,6 +19,26 @@ def test_speed_agent_runs_with_a_tiny_budget():
         assert 0 < row["agent_median_ms"] <= row["agent_p95_ms"] and row["env_median_ms"] > 0
 
 
+def test_speed_agent_passes_keep_each_steps_fastest(monkeypatch):
+    """With passes > 1 every pass takes the same actions, and each step keeps its fastest time."""
+    passes = []
+
+    def scripted(agent, env, args, _time_steps=speed_agent.time_steps):
+        ta, te, actions = _time_steps(agent, env, args)
+        passes.append((ta, te))
+        return ta, te, actions
+
+    monkeypatch.setattr(speed_agent, "time_steps", scripted)
+    args = speed_agent.AgentSpeedArgs(sizes=(400,), reps=9, warmup=2, template_steps=60, passes=3)
+    row = speed_agent.run(args=args)["rows"][0]
+    assert len(passes) == 3 and row["passes"] == 3
+    fastest_agent = np.min([p[0] for p in passes], axis=0)
+    fastest_env = np.min([p[1] for p in passes], axis=0)
+    assert row["agent_median_ms"] == pytest.approx(1e3 * np.median(fastest_agent))
+    assert row["env_median_ms"] == pytest.approx(1e3 * np.median(fastest_env))
+    assert row["agent_over_env_median"] == pytest.approx(np.median(fastest_agent) / np.median(fastest_env))
+
+
 def test_synthetic_fill_makes_a_consistent_memory():
     env, _ = speed_agent.make_env()
     args = speed_agent.AgentSpeedArgs(template_steps=60)

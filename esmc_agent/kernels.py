@@ -215,6 +215,14 @@ def _depths(codes, ccodes, lo, hi, j0, m, depth):
 
 
 @_jit
+def _shares(threads, n_tasks, rows, k):
+    """One contiguous share of the tasks per thread: :return: the number of shares P and their top-k
+    buffers (distances (P, rows, k), columns (P, rows, k), counts (P, rows)), merged by :func:`_merge`."""
+    P = max(1, min(threads, n_tasks))
+    return P, np.empty((P, rows, k), np.float32), np.empty((P, rows, k), np.int64), np.zeros((P, rows), np.int64)
+
+
+@_jit
 def _merge(TD, TC, TN, k):
     """Merge per-thread top-k buffers (P, rows, k) into one (rows, k): the same order (distance, then the
     later column), so the k nearest of the union, whatever the shares were. :return: (bd, bc, cnt)."""
@@ -275,17 +283,15 @@ def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
     lo, hi = _ranges(codes_s, m1s, ccodes, n_moves)
     tasks = _scan_tasks(lo, hi, orig.size, n, L, n_moves, chunk)
     nt = tasks.shape[0]
-    P = max(1, min(threads, nt))  # one contiguous share of the chunks per thread
-    TD = np.empty((P, L, k), np.float32)
-    TC = np.empty((P, L, k), np.int64)
-    TN = np.zeros((P, L), np.int64)
+    P, TD, TC, TN = _shares(threads, nt, L, k)
     for th in prange(P):
         bd, bc, cnt = TD[th], TC[th], TN[th]
-        acc = np.empty((L, min(chunk, n)), np.float32)  # a task has at most that many columns
+        width = min(chunk, n)  # a task has at most that many columns
+        acc = np.empty((L, width), np.float32)
         rows = np.empty(L, np.int64)
         starts = np.empty(L, np.int64)
         ends = np.empty(L, np.int64)
-        depth = np.empty(min(chunk, n), np.int64)
+        depth = np.empty(width, np.int64)
         none = np.empty(0, np.int64)
         for t in range(th * nt // P, (th + 1) * nt // P):
             v, j0, j1 = tasks[t, 0], tasks[t, 1], tasks[t, 2]
@@ -472,10 +478,7 @@ def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, 
     widest = 0  # the most branches in a group
     for a in range(n_moves):
         widest = max(widest, gstart[a + 1] - gstart[a])
-    P = max(1, min(threads, count))  # one contiguous share of the chunks per thread
-    TD = np.empty((P, nb, k), np.float32)
-    TC = np.empty((P, nb, k), np.int64)
-    TN = np.zeros((P, nb), np.int64)
+    P, TD, TC, TN = _shares(threads, count, nb, k)
     for th in prange(P):
         bd, bc, cnt = TD[th], TC[th], TN[th]
         width = min(chunk, n)  # a task has at most that many columns

@@ -750,8 +750,7 @@ def sequence_weights(rows, levels, count, U2, S3, fresh, abs_r, inv_range, metri
                     out[i, tau, s] = 1
 
 
-@_jit
-def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q, ccodes, rows, levels,
+def _predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q, ccodes, rows, levels,
                  count, U2, S3, fresh, abs_r, inv_range, zero_variance, S, k, T, metric,
                  blocks_X, blocks_codes0, blocks_m1, blocks_u1, blocks_n, chunk, threads):
     """The compiled planner's whole prediction in one call: the weights (:func:`sequence_weights`), step 1
@@ -767,7 +766,9 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
     :param blocks_X, blocks_codes0, blocks_m1, blocks_u1, blocks_n: every block's contexts, level-0
         codes, m1, u1 and used columns, by movement (for the groups of history length 0).
     :param chunk: columns per chunk of the scans (:data:`CHUNK`).
-    :param threads: 1 for the serial scans, more for their parallel twins.
+    :param threads: the threads of the scans: :func:`predict_step` runs the serial scans (they split
+        the work into that many shares, on one thread), :func:`predict_step_parallel` their parallel
+        twins. Two compiled functions, so that a run on one thread never compiles the parallel twins.
     :return: (first movements, second movements, values) of the plans; the history length predicting
         each first movement (-1: none); the number of similar eSMCs (0: no prediction); their largest
         distance (the square root for euclidean); u(t) of those of the longest history length; and the
@@ -794,10 +795,7 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
             for s in range(S):
                 W0[a, h, s] = np.sqrt(W2[a, h, s]) if metric == EUCLIDEAN else W2[a, h, s]
     scan_args = (X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric, n_moves, chunk, threads)
-    if threads == 1:
-        level, col, dist, lo, hi = scan_block(*scan_args)
-    else:
-        level, col, dist, lo, hi = scan_block_parallel(*scan_args)
+    level, col, dist, lo, hi = _scan(*scan_args)
     hstar = np.full(n_moves, -1, np.int64)
     if level.size == 0:
         empty = np.zeros(0, np.int64)
@@ -830,12 +828,22 @@ def predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, q
         if deepest > 0:
             chained_args = (X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, S, hstar, W2, W0, qcol, qa, k,
                             metric, chunk, threads)
-            if threads == 1:
-                pi, pm, pu = chained_matches(*chained_args)
-            else:
-                pi, pm, pu = chained_matches_parallel(*chained_args)
+            pi, pm, pu = _chained(*chained_args)
             for j in range(pi.size):
                 qi[c], mm[c], uu[c] = pi[j], pm[j], pu[j]
                 c += 1
     first, second, values = plan_values(qa, u1q, T, qi[:c], mm[:c], uu[:c], n_moves + 1)
     return first, second, values, hstar, level.size, max_d64, u0[col[longest:]], dist
+
+
+def _with_scans(fn, scan, chained, suffix):
+    """``fn`` compiled with its ``_scan`` and ``_chained`` bound to the given kernels (a copy of the
+    function under another name, for its own disk cache; without numba, ``fn`` as it is, bound alike)."""
+    twin = types.FunctionType(fn.__code__, dict(fn.__globals__, _scan=scan, _chained=chained),
+                              fn.__name__.lstrip("_") + suffix, fn.__defaults__, fn.__closure__)
+    twin.__qualname__, twin.__doc__ = twin.__name__, fn.__doc__
+    return _jit(twin)
+
+
+predict_step = _with_scans(_predict_step, scan_block, chained_matches, "")
+predict_step_parallel = _with_scans(_predict_step, scan_block_parallel, chained_matches_parallel, "_parallel")

@@ -173,7 +173,7 @@ class Planner:
 
     def _predict_compiled(self, ctx: Context) -> Prediction | None:
         """:meth:`predict` through the compiled kernels: the same steps in one call
-        (:func:`esmc_agent.kernels.predict_step`)."""
+        (:func:`esmc_agent.kernels.predict_step`, or its ``_parallel`` twin on threads)."""
         m = ctx.moves[0]
         b = self.memory.blocks[m]
         if b.n == 0:
@@ -187,13 +187,14 @@ class Planner:
         if sb.stale(b):
             sb.refresh(b, max(int(bb.t[bb.n - 1]) for bb in self.memory.blocks if bb.n) - 2)
         blocks = self.memory.blocks
-        first, second_moves, values, hstar, n_similar, max_d, u0, _ = kernels.predict_step(
+        threads = self.threads if b.n > self.parallel_min else 1  # a small block: not worth starting threads
+        predict_step = kernels.predict_step if threads == 1 else kernels.predict_step_parallel
+        first, second_moves, values, hstar, n_similar, max_d, u0, _ = predict_step(
             b.X, b.codes, b.m1, b.m2, b.u0, b.u1, b.u2, b.n, sb.X, sb.codes, sb.orig, sb.m1, sb.m2, ctx.obs,
             np.array(ctx.codes, np.int64), rows, levels, *self.windows.sums(), self.scaler.inv_range, ZERO_VARIANCE,
             self.S, self.k, self.T, self._metric_code, tuple([bb.X for bb in blocks]),
             tuple([bb.codes[0] for bb in blocks]), tuple([bb.m1 for bb in blocks]), tuple([bb.u1 for bb in blocks]),
-            tuple([bb.n for bb in blocks]), self.chunk,
-            self.threads if b.n > self.parallel_min else 1)  # a small block: not worth starting threads
+            tuple([bb.n for bb in blocks]), self.chunk, threads)
         if n_similar == 0:
             return None
         return Prediction(first=first, second=second_moves, values=values,

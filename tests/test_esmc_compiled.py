@@ -88,12 +88,11 @@ def test_compiled_predictions_equal_the_numpy_path_over_many_chunks(metric, thre
     planner.parallel_min = 0  # threads from the first sorted copy on
     planner.chunk = 256  # many chunks per block
     on_threads = []
-
-    def counted(*args, _kernel=kernels.predict_step):
-        on_threads.append(args[-1] > 1)  # predict_step runs the scans' parallel twins on more than 1
-        return _kernel(*args)
-
-    monkeypatch.setattr(kernels, "predict_step", counted)
+    for name in ("predict_step", "predict_step_parallel"):
+        def counted(*args, _kernel=getattr(kernels, name), _parallel=name.endswith("_parallel")):
+            on_threads.append(_parallel and args[-1] == threads)
+            return _kernel(*args)
+        monkeypatch.setattr(kernels, name, counted)
     agent.learn(4200, callback=check)
     assert sum(checked) > 150
     assert sum(on_threads) > (1000 if threads > 1 else -1) and (threads > 1 or not any(on_threads))
@@ -221,7 +220,7 @@ def kernel_inputs(args):
 def test_parallel_twins_return_exactly_what_the_serial_kernels_do(metric, monkeypatch):
     """The scans' parallel twins, on 2, 3 and 5 shares (more shares than numba's pool is allowed), return
     arrays equal to the serial ones on the calls of a run, with many distance ties (3 levels); so does the
-    whole compiled prediction (predict_step) with them."""
+    whole compiled prediction with them (predict_step_parallel against predict_step)."""
     env = RandomEnv(n_obs=3, n_moves=2, levels=3, p_end=0.01)
     agent = ESMCAgent(env, metric=metric, history=3, k=4, window=12, seed=3)
     agent._planner.chunk = 128  # many chunks to share out
@@ -245,8 +244,8 @@ def test_parallel_twins_return_exactly_what_the_serial_kernels_do(metric, monkey
         chained_expected = None if chained is None else kernels.chained_matches(*chained, 1)
         chained_calls += chained is not None
         for threads in (2, 3, 5):
-            got = kernels.predict_step(*args[:-1], threads)
-            assert all(np.array_equal(e, g) for e, g in zip(expected, got)), ("predict_step", threads)
+            got = kernels.predict_step_parallel(*args[:-1], threads)
+            assert all(np.array_equal(e, g) for e, g in zip(expected, got)), ("predict_step_parallel", threads)
             got = kernels.scan_block_parallel(*scan, threads)
             assert all(np.array_equal(e, g) for e, g in zip(scan_expected, got)), ("scan_block", threads)
             if chained is not None:

@@ -60,14 +60,20 @@ def max_threads() -> int:
     return int(numba.config.NUMBA_NUM_THREADS) if AVAILABLE else 1
 
 
+def _twin(fn, name, globals_=None):
+    """A copy of ``fn`` under another name (so that its compiled code has its own disk cache), with
+    ``globals_`` as its globals (default: ``fn``'s)."""
+    twin = types.FunctionType(fn.__code__, fn.__globals__ if globals_ is None else globals_, name, fn.__defaults__,
+                              fn.__closure__)
+    twin.__qualname__, twin.__doc__ = name, fn.__doc__
+    return twin
+
+
 def _serial_and_parallel(fn):
-    """Two compiled twins of ``fn``: serial (its ``prange`` loops run as ``range``) and parallel. The
-    twin is a copy of the function under another name, so that the two have separate disk caches."""
+    """Two compiled twins of ``fn``: serial (its ``prange`` loops run as ``range``) and parallel."""
     if not AVAILABLE:
         return fn, fn
-    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_parallel", fn.__defaults__, fn.__closure__)
-    twin.__qualname__, twin.__doc__ = fn.__qualname__ + "_parallel", fn.__doc__
-    return _jit(fn), _jit_parallel(twin)
+    return _jit(fn), _jit_parallel(_twin(fn, fn.__name__ + "_parallel"))
 
 
 @_jit
@@ -837,12 +843,8 @@ def _predict_step(X, codes, m1, m2, u0, u1, u2, n, Xs, codes_s, orig, m1s, m2s, 
 
 
 def _with_scans(fn, scan, chained, suffix):
-    """``fn`` compiled with its ``_scan`` and ``_chained`` bound to the given kernels (a copy of the
-    function under another name, for its own disk cache; without numba, ``fn`` as it is, bound alike)."""
-    twin = types.FunctionType(fn.__code__, dict(fn.__globals__, _scan=scan, _chained=chained),
-                              fn.__name__.lstrip("_") + suffix, fn.__defaults__, fn.__closure__)
-    twin.__qualname__, twin.__doc__ = twin.__name__, fn.__doc__
-    return _jit(twin)
+    """``fn`` compiled with its ``_scan`` and ``_chained`` bound to the given kernels (see :func:`_twin`)."""
+    return _jit(_twin(fn, fn.__name__.lstrip("_") + suffix, dict(fn.__globals__, _scan=scan, _chained=chained)))
 
 
 predict_step = _with_scans(_predict_step, scan_block, chained_matches, "")

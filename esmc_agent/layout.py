@@ -54,9 +54,12 @@ class SortedBlock:
         """:param block: the block. :return: whether :meth:`refresh` would change the copy now (rebuild
             it, or start over for a replaced block)."""
         n = self.covered
-        if n and (block.n < n or int(block.t[n - 1]) != self._last_t):
-            return True
-        return block.n - n > max(MIN_TAIL, n // TAIL_FRACTION)
+        return self._replaced(block) or block.n - n > max(MIN_TAIL, n // TAIL_FRACTION)
+
+    def _replaced(self, block: Block) -> bool:
+        """:return: whether the copy holds records the block no longer has (it was loaded or filled anew)."""
+        n = self.covered
+        return bool(n) and (block.n < n or int(block.t[n - 1]) != self._last_t)
 
     def refresh(self, block: Block, t_final: int) -> None:
         """Rebuild the copy if the tail has grown too long (or the block is not the one copied).
@@ -66,9 +69,7 @@ class SortedBlock:
         """
         if not self.stale(block):
             return
-        n = self.covered
-        if n and (block.n < n or int(block.t[n - 1]) != self._last_t):
-            n = 0  # the block was replaced (loaded or filled anew): start over
+        if self._replaced(block):  # start over
             self._clear()
             if block.n <= MIN_TAIL:
                 return

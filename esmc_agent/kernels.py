@@ -52,6 +52,12 @@ def _jit_parallel(fn):
     return numba.njit(cache=True, nogil=True, parallel=True)(fn) if AVAILABLE else fn
 
 
+def _jit_inline(fn):
+    """As :func:`_jit`, inlined into every compiled caller (numba's ``inline="always"``): for the small
+    helpers of the inner loops, whose calls would otherwise pass arrays by reference count."""
+    return numba.njit(cache=True, nogil=True, inline="always")(fn) if AVAILABLE else fn
+
+
 prange = numba.prange if AVAILABLE else range
 
 
@@ -76,7 +82,7 @@ def _serial_and_parallel(fn):
     return _jit(fn), _jit_parallel(_twin(fn, fn.__name__ + "_parallel"))
 
 
-@_jit
+@_jit_inline
 def _insert(bd, bc, r, cnt, d, c, k):
     """Insert candidate (d, c) into row r of the top-k buffers (bd, bc) of shape (rows, k), whose row
     holds ``cnt`` entries sorted by (d ascending, c descending): c is the candidate's column in time
@@ -110,13 +116,22 @@ def _entry(x, q, metric):
 CHUNK = 8192
 
 
-@_jit
+@_jit_inline
 def _can_enter(bd, cnt, r, d, k):
     """Whether distance d can enter row r of a top-k buffer (before the tie rule looks at columns)."""
     return cnt[r] < k or d <= bd[r, k - 1]
 
 
-@(numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda fn: fn))
+@_jit_inline
+def _threshold(bd, cnt, r, k, metric):
+    """The largest distance that may still enter row r of a top-k buffer (ties then go by column, in
+    :func:`_insert`): its k-th distance, inf while it has fewer; at most 0 for exact matching (distances
+    are never negative, so ``d <= threshold`` is then ``d == 0``). One compare per candidate in the scans."""
+    thr = bd[r, k - 1] if cnt[r] == k else np.float32(np.inf)
+    return min(thr, np.float32(0)) if metric == EXACT else thr
+
+
+@_jit_inline
 def _add_row(a, xr, qf, w, metric):
     """a[jj] += w * entry for each column jj of one row xr: |x - qf|, or (x - qf)^2 for euclidean (float32,
     multiplied then added, as every distance sum here). Inlined where it is called (the scans call it
@@ -311,23 +326,24 @@ def _scan_block(X, codes, n, Xs, codes_s, orig, m1s, q, ccodes, S, W, k, metric,
                     deepest += 1
                 _sums_in(Xs, j0, starts, ends, q, S, rows, W, deepest, acc, metric)
                 for h in range(deepest):
-                    thr = bd[h, k - 1] if cnt[h] == k else np.float32(np.inf)
+                    thr = _threshold(bd, cnt, h, k, metric)
                     for jj in range(starts[h], ends[h]):
                         d = acc[h, jj]
-                        if d <= thr and (metric != EXACT or d == 0):
+                        if d <= thr:
                             cnt[h] = _insert(bd, bc, h, cnt[h], d, orig[j0 + jj], k)
-                            if cnt[h] == k:
-                                thr = bd[h, k - 1]
+                            thr = _threshold(bd, cnt, h, k, metric)
             else:  # a chunk of the tail
                 deepest = _depths(codes, ccodes, none, none, j0, m, depth)
                 for h in range(deepest):
                     rows[h] = (h + 1) * S
                 _sums(X, j0, m, q, S, rows, W, 0, 0, deepest, acc, metric)
                 for h in range(deepest):
+                    thr = _threshold(bd, cnt, h, k, metric)
                     for jj in range(m):
                         d = acc[h, jj]
-                        if depth[jj] > h and (metric != EXACT or d == 0) and _can_enter(bd, cnt, h, d, k):
+                        if d <= thr and depth[jj] > h:
                             cnt[h] = _insert(bd, bc, h, cnt[h], d, j0 + jj, k)
+                            thr = _threshold(bd, cnt, h, k, metric)
     bd, bc, cnt = _merge(TD, TC, TN, k)
     total = cnt.sum()
     level = np.empty(total, np.int64)
@@ -521,14 +537,15 @@ def _chained_matches(X, codes, m1, m2, u2, n, Xs, orig, m2s, lo, hi, q, ccodes, 
             _one_step_parts(Xp, j0, m, S, W0[a, h], Qws[g0 : g0 + nm], nm, part_d, metric)
             for r in range(nm):
                 i = order[g0 + r]
-                thr = bd[i, k - 1] if cnt[i] == k else np.float32(np.inf)
+                dr = part_d[r]
+                for jj in range(m):  # the distances, nan (never entering) for the candidates left out
+                    dr[jj] = acc[0, jj] + dr[jj] if ok[jj] else np.float32(np.nan)
+                thr = _threshold(bd, cnt, i, k, metric)
                 for jj in range(m):
-                    if ok[jj]:
-                        d = acc[0, jj] + part_d[r, jj]
-                        if d <= thr and (metric != EXACT or d == 0):
-                            cnt[i] = _insert(bd, bc, i, cnt[i], d, j0 + jj if tail else orig[j0 + jj], k)
-                            if cnt[i] == k:
-                                thr = bd[i, k - 1]
+                    d = dr[jj]
+                    if d <= thr:
+                        cnt[i] = _insert(bd, bc, i, cnt[i], d, j0 + jj if tail else orig[j0 + jj], k)
+                        thr = _threshold(bd, cnt, i, k, metric)
             if metric != EXACT:
                 worst = _worst(bd, cnt, order[g0 : g0 + nm], nm, k)
     bd, bc, cnt = _merge(TD, TC, TN, k)
@@ -561,10 +578,12 @@ def one_step_matches(X, codes0, m1, u1, n, S, w0, Q, k, metric, chunk):
             for r in range(nq):
                 _add_row(acc[r, :m], xr, Q[r, s], w, metric)
         for r in range(nq):
+            thr = _threshold(bd, cnt, r, k, metric)
             for jj in range(m):
                 d = acc[r, jj]
-                if codes0[j0 + jj] >= 0 and (metric != EXACT or d == 0) and _can_enter(bd, cnt, r, d, k):
+                if d <= thr and codes0[j0 + jj] >= 0:
                     cnt[r] = _insert(bd, bc, r, cnt[r], d, j0 + jj, k)
+                    thr = _threshold(bd, cnt, r, k, metric)
     return _gather(cnt, bc, m1, u1)
 
 

@@ -101,7 +101,8 @@ class Planner:
         self._metric_code = kernels.METRIC_CODES[metric]
         self._sorted = [layout.SortedBlock(self.S, self.H) for _ in range(self.A)]
         self._levels: dict[tuple[int, bool], np.ndarray] = {}  # history lengths of the weight rows, by (L, T == 2)
-        self._rows: dict[tuple[tuple[int, ...], bool], np.ndarray] = {}  # their window rows, by (codes, T == 2)
+        # their window rows, by (codes, T == 2), with the windows' row count they were looked up at (-1: all found)
+        self._rows: dict[tuple[tuple[int, ...], bool], tuple[np.ndarray, int]] = {}
 
     def _weights(self, codes: list[int], levels: np.ndarray) -> np.ndarray:
         """Weights of sequences ``codes`` (history lengths ``levels``): shape (len, H + 1, S), zero beyond h
@@ -113,15 +114,17 @@ class Planner:
     def _weight_rows(self, ctx: Context, second: bool) -> np.ndarray:
         """The window rows of the compiled path's weight rows: the current sequences and, for step 2, those
         of (a, m(t), ..., m(t-h+1)) for every first movement a and h < L (-1 for a sequence not seen); kept
-        per context once all exist (a sequence's row never changes)."""
+        per context, and looked up again only when the windows have made rows for new sequences since (a
+        sequence's row never changes; one not seen yet gets one only as a new row)."""
         key = (tuple(ctx.codes), second)
-        rows = self._rows.get(key)
-        if rows is None:
-            A, L = self.A, ctx.length
-            codes2 = [a + 1 + self.base * c for a in range(A) for c in [0] + ctx.codes[: L - 1]] if second else []
-            rows = self.windows.rows_of(ctx.codes + codes2)
-            if rows.min() >= 0:
-                self._rows[key] = rows
+        kept = self._rows.get(key)
+        n_rows = self.windows.n_rows
+        if kept is not None and kept[1] in (-1, n_rows):
+            return kept[0]
+        A, L = self.A, ctx.length
+        codes2 = [a + 1 + self.base * c for a in range(A) for c in [0] + ctx.codes[: L - 1]] if second else []
+        rows = self.windows.rows_of(ctx.codes + codes2)
+        self._rows[key] = (rows, -1 if rows.min() >= 0 else n_rows)  # -1: every sequence has its row
         return rows
 
     def predict(self, ctx: Context) -> Prediction | None:

@@ -14,7 +14,7 @@ from test_esmc_envs import RandomEnv
 from esmc_agent import ESMCAgent, kernels
 from esmc_agent.correlations import CorrelationWindows
 from esmc_agent.layout import MIN_TAIL, SortedBlock
-from esmc_agent.memory import Block
+from esmc_agent.memory import Block, sequence_code
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed (or ESMC_AGENT_NUMBA=0)")
 
@@ -132,6 +132,29 @@ def test_compiled_correlations_are_bit_identical():
         np.testing.assert_array_equal(getattr(wins[0], name), getattr(wins[1], name), err_msg=name)
     codes = list(wins[0].rows)
     np.testing.assert_array_equal(wins[0].abs_r(codes), wins[1].abs_r(codes))
+
+
+def test_weight_rows_follow_sequences_that_get_windows_later():
+    """The planner keeps the window rows of a context's weight rows; a sequence without a window (-1)
+    gets its row as soon as the windows make one, and rows are not looked up again while none is made."""
+    agent = ESMCAgent(RandomEnv(n_obs=2, n_moves=3), history=2, k=2, seed=0).learn(4)
+    planner, ctx, win = agent._planner, agent._ctx, agent._windows
+    L = ctx.length
+    codes = list(ctx.codes) + [sequence_code([a] + ctx.moves[:h], agent.n_moves) for a in range(agent.n_moves)
+                               for h in range(L)]  # the current sequences, then (a, m(t), ..., m(t-h+1))
+
+    def expected():
+        return np.array([win.rows.get(c, -1) for c in codes])
+
+    first = planner._weight_rows(ctx, True)
+    np.testing.assert_array_equal(first, expected())
+    assert planner._weight_rows(ctx, True) is first  # kept
+    missing = int(np.flatnonzero(first < 0)[0])  # four steps cannot have seen every sequence
+    level = missing % L if missing >= L else missing
+    win._row(codes[missing], level)  # its first context: the windows make its row
+    now = planner._weight_rows(ctx, True)
+    assert now[missing] == win.rows[codes[missing]] >= 0
+    np.testing.assert_array_equal(now, expected())
 
 
 def test_sorted_block_ranges_and_rebuild():

@@ -126,7 +126,8 @@ def _can_enter(bd, cnt, r, d, k):
 def _threshold(bd, cnt, r, k, metric):
     """The largest distance that may still enter row r of a top-k buffer (ties then go by column, in
     :func:`_insert`): its k-th distance, inf while it has fewer; at most 0 for exact matching (distances
-    are never negative, so ``d <= threshold`` is then ``d == 0``). One compare per candidate in the scans."""
+    are never negative, so ``d <= threshold`` is then ``d == 0``). One compare per candidate in the scans;
+    a nan distance never enters (step 2 marks the candidates it leaves out so; observations are finite)."""
     thr = bd[r, k - 1] if cnt[r] == k else np.float32(np.inf)
     return min(thr, np.float32(0)) if metric == EXACT else thr
 

@@ -150,7 +150,7 @@ def test_weight_rows_follow_sequences_that_get_windows_later():
     np.testing.assert_array_equal(first, expected())
     assert planner._weight_rows(ctx, True) is first  # kept
     missing = int(np.flatnonzero(first < 0)[0])  # four steps cannot have seen every sequence
-    level = missing % L if missing >= L else missing
+    level = missing % L  # its history length: the current sequences, then L per first movement
     win._row(codes[missing], level)  # its first context: the windows make its row
     now = planner._weight_rows(ctx, True)
     assert now[missing] == win.rows[codes[missing]] >= 0

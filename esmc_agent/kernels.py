@@ -117,12 +117,6 @@ CHUNK = 8192
 
 
 @_jit_inline
-def _can_enter(bd, cnt, r, d, k):
-    """Whether distance d can enter row r of a top-k buffer (before the tie rule looks at columns)."""
-    return cnt[r] < k or d <= bd[r, k - 1]
-
-
-@_jit_inline
 def _threshold(bd, cnt, r, k, metric):
     """The largest distance that may still enter row r of a top-k buffer (ties then go by column, in
     :func:`_insert`): its k-th distance, inf while it has fewer; at most 0 for exact matching (distances
@@ -256,7 +250,7 @@ def _merge(TD, TC, TN, k):
         for i in range(rows):
             for r in range(TN[th, i]):
                 d = TD[th, i, r]
-                if _can_enter(bd, cnt, i, d, k):
+                if cnt[i] < k or d <= bd[i, k - 1]:  # the threshold rule of the scans (the exact rule already held)
                     cnt[i] = _insert(bd, bc, i, cnt[i], d, TC[th, i, r], k)
     return bd, bc, cnt
 

@@ -105,7 +105,7 @@ class LinearSchedule:
         return f"lin_{self.start:g}"
 
 
-def load_hyperparams(algo: str, which: str, env_id: str = "RobotinoBox-v0",
+def load_hyperparams(algo: str, which: str, env_id: str = "RobotinoBox-v1",
                      folder: Path = HYPERPARAMS_DIR) -> dict[str, Any]:
     """The hyperparameters of one algorithm, from ``<folder>/<algo>.yml`` (RL Zoo layout).
 

@@ -1,4 +1,4 @@
-"""eSMC against Stable-Baselines3 PPO and DQN (and a random policy) on RobotinoBox-v0, while learning.
+"""eSMC against Stable-Baselines3 PPO and DQN (and a random policy) on RobotinoBox-v1, while learning.
 
     python -m benchmarks.compare --quick                  # smoke run, well under a minute
     python -m benchmarks.compare --jobs 2                 # the full comparison (all agents, 5 seeds, 50,000 steps)
@@ -84,7 +84,7 @@ class CompareArgs:
     eval_deterministic: bool = True  # SB3 evaluate_policy's default
     history: int = 3  # ContextStack: H + 1 = 4 frames
     bootstrap_reps: int = 10_000
-    env_id: str = "RobotinoBox-v0"
+    env_id: str = "RobotinoBox-v1"  # RobotinoBox-v0: the first release's drive
     quick: bool = False
     replot: bool = False
 
@@ -421,6 +421,8 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
     p = argparse.ArgumentParser(prog="python -m benchmarks.compare", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     d = CompareArgs()
+    p.add_argument("--env", dest="env_id", metavar="ID",
+                   help=f"the env (default {d.env_id}; RobotinoBox-v0 = the first release's drive)")
     p.add_argument("--agents", nargs="+", help=f"any of {', '.join(AGENTS)} (default: all)")
     p.add_argument("--steps", type=int, help=f"env steps per run (default {d.steps:,}; quick {QUICK['steps']})")
     p.add_argument("--seeds", type=int, help=f"seeds per agent (default {d.seeds}; quick {QUICK['seeds']})")
@@ -458,6 +460,12 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
             p.error(f"--{f.replace('_', '-')} must be at least 1")
     if args.steps % args.bin:
         p.error(f"--steps {args.steps} must be a multiple of --bin {args.bin}")
+    import gymnasium as gym
+
+    import robotino_env  # noqa: F401  registers RobotinoBox-v0/v1
+
+    if args.env_id not in gym.registry:
+        p.error(f"--env {args.env_id!r} is not a registered Gymnasium env (RobotinoBox: {', '.join(robotino_env.ENV_IDS)})")
     if not args.replot:
         for value in (min(args.window, args.steps), *checkpoints(args, args.steps)):
             if value % args.bin:

@@ -1,24 +1,34 @@
-"""RobotinoBox-v0: the Festo Robotino of Maye & Engel in its box, as a Gymnasium env.
+"""RobotinoBox: the Festo Robotino of Maye & Engel in its box, as a Gymnasium env.
 
-Importing the package registers ``RobotinoBox-v0`` (idempotent), so both
-``gym.make("RobotinoBox-v0")`` after ``import robotino_env`` and
-``gym.make("robotino_env:RobotinoBox-v0")`` work.
+Importing the package registers ``RobotinoBox-v0`` and ``RobotinoBox-v1`` (idempotent), so both
+``gym.make("RobotinoBox-v1")`` after ``import robotino_env`` and
+``gym.make("robotino_env:RobotinoBox-v1")`` work.
+
+- ``RobotinoBox-v1`` (the default): the real Robotino's drive, set-points ramped over 0.2 s into
+  each wheel's velocity servo, a speed-dependent no-load current; figures converged in the timestep.
+- ``RobotinoBox-v0``: the drive of the first release, kept so that published numbers reproduce.
 """
 
 from __future__ import annotations
 
 import gymnasium as gym
 
+from robotino_env.drive import DRIVES, Drive
 from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEnv
 
-__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "RobotinoBoxEnv", "ENV_ID"]
-__version__ = "0.1.0"
+__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "DRIVES", "Drive", "RobotinoBoxEnv", "ENV_ID", "ENV_IDS"]
+__version__ = "0.2.0"
 
-ENV_ID = "RobotinoBox-v0"
+#: The env id benchmarks and examples use by default.
+ENV_ID = "RobotinoBox-v1"
+#: Every registered version, oldest first.
+ENV_IDS = ("RobotinoBox-v0", "RobotinoBox-v1")
 
-if ENV_ID not in gym.registry:
-    gym.register(
-        id=ENV_ID,
-        entry_point="robotino_env.robotino_box:RobotinoBoxEnv",
-        max_episode_steps=9600,  # the paper's 80 minutes of 0.5 s epochs
-    )
+for _version in ("v0", "v1"):
+    if f"RobotinoBox-{_version}" not in gym.registry:
+        gym.register(
+            id=f"RobotinoBox-{_version}",
+            entry_point="robotino_env.robotino_box:RobotinoBoxEnv",
+            max_episode_steps=9600,  # the paper's 80 minutes of 0.5 s epochs
+            kwargs={"drive": _version},
+        )

@@ -14,6 +14,7 @@ from gymnasium.utils import EzPickle
 from mujoco import rollout
 
 from robotino_env.assets_path import asset_path
+from robotino_env.drive import INTEGRATORS, Drive, get_drive
 from robotino_env.sensors import G0, ir_voltage, motor_current, utility_terms
 
 #: Channel names of the observation, in order (bumper, M1-M3, accel_x/y/z, IR1-IR9).
@@ -37,6 +38,7 @@ WALL_HEIGHT = 0.25
 _OBS_LOW = np.array([0.0] + [0.0] * 3 + [-30.0] * 3 + [0.0] * 9, dtype=np.float32)
 _OBS_HIGH = np.array([1.0] + [2.0] * 3 + [30.0] * 3 + [3.5] * 9, dtype=np.float32)
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_N_SENSORDATA = 19  # the 16 channels' raw values, then the three wheel speeds (actuatorvel)
 
 
 def wheel_speeds(velocity_xy: np.ndarray, omega: float = 0.0) -> np.ndarray:
@@ -149,13 +151,13 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         speed: float = 0.15,
         epoch_duration: float = 0.5,
         sample_rate: float = 10.0,
-        timestep: float = 0.005,
+        timestep: float | None = None,
         sensor_noise: bool = True,
         ir_noise: float = 0.10,
         current_noise: float = 0.02,
         accel_noise: float = 0.05,
-        current_offset: float = 0.25,
-        torque_constant: float = 0.05,
+        current_offset: float | None = None,
+        torque_constant: float | None = None,
         bumper_threshold: float = 1.0,
         start_clearance: float = 0.05,
         utility_accel_unit: str = "g",
@@ -163,12 +165,23 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         width: int = 480,
         height: int = 360,
         xml_file: str | Path | None = None,
+        drive: str | Drive = "v1",
+        ramp_time: float | None = None,
+        torque_limit: float | None = None,
     ) -> None:
         EzPickle.__init__(
             self, arena_size, speed, epoch_duration, sample_rate, timestep, sensor_noise, ir_noise,
             current_noise, accel_noise, current_offset, torque_constant, bumper_threshold,
-            start_clearance, utility_accel_unit, render_mode, width, height, xml_file,
+            start_clearance, utility_accel_unit, render_mode, width, height, xml_file, drive, ramp_time,
+            torque_limit,
         )  # fmt: skip
+        self.drive = get_drive(drive).with_overrides(
+            timestep=timestep, current_offset=current_offset, torque_constant=torque_constant,
+            ramp_time=ramp_time, torque_limit=torque_limit,
+        )  # fmt: skip
+        timestep, current_offset, torque_constant = (
+            self.drive.timestep, self.drive.current_offset, self.drive.torque_constant
+        )
         if utility_accel_unit not in ("g", "m/s^2"):
             raise ValueError(f'utility_accel_unit must be "g" or "m/s^2", got {utility_accel_unit!r}')
         length, width_y = self._check_arena(arena_size)
@@ -226,6 +239,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self.xml_file = str(xml_file) if xml_file is not None else str(asset_path("robotino", "scene.xml"))
         self.model = self._build_model(self.xml_file, length, width_y)
         self.model.opt.timestep = float(timestep)
+        self._apply_drive()
         self.data = mujoco.MjData(self.model)
         self.channel_names = CHANNEL_NAMES
         self.action_names = ACTION_NAMES
@@ -239,6 +253,11 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self._control = np.zeros((1, self.frame_skip, self.model.nu))
         self._state = np.zeros(mujoco.mj_stateSize(self.model, _STATE_SPEC))
         self._sensordata = np.zeros((1, self.frame_skip, self.model.nsensordata))
+        self._ramp = self._ramp_profile()
+        # (1, frame_skip, state size) to receive every physics step's state (drive measurements,
+        # benchmarks/drive.py); None in normal use, where only the sensors are needed
+        self._record_state: np.ndarray | None = None
+        self._setpoint = np.zeros(self.model.nu)  # the wheel set-points the last epoch ended on
         self._warmstart = np.zeros((1, self.model.nv))
         self._check_sensor_layout()
         # 10 Hz samples in observation order; row 0 is the last sample of the previous epoch
@@ -284,7 +303,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     def _check_sensor_layout(self) -> None:
         """The step reads sensordata by position: it must be in observation order."""
         names = ["bumper", "M1_torque", "M2_torque", "M3_torque", "accel"] + [f"IR{i}" for i in range(1, 10)]
-        dims = [1, 1, 1, 1, 3] + [1] * 9
+        names += ["M1_speed", "M2_speed", "M3_speed"]
+        dims = [1, 1, 1, 1, 3] + [1] * 9 + [1] * 3
         adr = 0
         for name, dim in zip(names, dims):
             sensor = self.model.sensor(name)
@@ -294,8 +314,38 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
                     f"(sensor {name!r} found at sensordata[{int(sensor.adr[0])}], expected {adr})"
                 )
             adr += dim
-        if self.model.nsensordata != 16:
-            raise ValueError(f"{self.xml_file}: expected 16 sensor values, the model has {self.model.nsensordata}")
+        if self.model.nsensordata != _N_SENSORDATA:
+            raise ValueError(
+                f"{self.xml_file}: expected {_N_SENSORDATA} sensor values (16 channels and 3 wheel speeds), "
+                f"the model has {self.model.nsensordata}"
+            )
+
+    def _apply_drive(self) -> None:
+        """Set the integrator and the servos of ``self.drive``; v0's are the model XML's own."""
+        drive, model = self.drive, self.model
+        model.opt.integrator = INTEGRATORS[drive.integrator]
+        for i in range(model.nu):
+            if (model.actuator_gainprm[i, 0], model.actuator_biasprm[i, 2]) != (drive.servo_gain, -drive.servo_gain):
+                model.actuator_gainprm[i, 0] = drive.servo_gain
+                model.actuator_biasprm[i, 2] = -drive.servo_gain
+            if tuple(model.actuator_forcerange[i]) != (-drive.torque_limit, drive.torque_limit):
+                model.actuator_forcerange[i] = (-drive.torque_limit, drive.torque_limit)
+                model.actuator_forcelimited[i] = 1
+
+    def _ramp_profile(self) -> np.ndarray | None:
+        """Share of the set-point change applied at each physics step of an epoch (None: at once).
+
+        A smoothstep, s(x) = 3x^2 - 2x^3 with x = min(t / ramp_time, 1), where step k (0-based) runs
+        with the value at its end, t = (k + 1) dt; it is part of the epoch's open-loop control
+        sequence. Smooth rather than linear because the set-point's acceleration then starts at
+        zero, and the current increments and acceleration changes converge in the timestep (the
+        model README has the measurement).
+        """
+        if self.drive.ramp_time <= 0.0:
+            return None
+        k = np.arange(1, self.frame_skip + 1, dtype=np.float64)[:, None]
+        x = np.minimum(k * self.model.opt.timestep / self.drive.ramp_time, 1.0)
+        return x * x * (3.0 - 2.0 * x)
 
     @property
     def dt(self) -> float:
@@ -318,6 +368,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         mujoco.mj_forward(self.model, self.data)
         # Settle on the wheels for one 100 ms sample at rest; it is the "previous sample" of epoch 1.
         self._control[:] = 0.0
+        self._setpoint[:] = 0.0
         self._samples[:] = 0.0
         samples = self._simulate(self.n_substeps)
         self._samples[-1] = samples[-1]  # the "previous sample" of the first epoch
@@ -325,7 +376,13 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._check_action(action)
-        self._control[:] = self._action_ctrl[a]
+        target = self._action_ctrl[a]
+        if self._ramp is None:
+            self._control[:] = target
+        else:  # the set-points move linearly from the last epoch's to the new ones (acceleration factor)
+            np.multiply(self._ramp, target - self._setpoint, out=self._control[0])
+            self._control[0] += self._setpoint
+        self._setpoint[:] = target
         samples = self._simulate(self.frame_skip)
         obs = self._epoch_observation(samples)
         terms = utility_terms(obs[0], self._samples[:, 1:4], self._samples[:, 4:7], self._accel_unit)
@@ -353,7 +410,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             self._state[None],
             self._control[:, :nstep],
             initial_warmstart=self._warmstart,
-            state=None,  # only the sensors are needed
+            state=self._record_state if self._record_state is None else self._record_state[:, :nstep],
             sensordata=self._sensordata[:, :nstep],
             skip_checks=True,
             nstep=nstep,
@@ -365,8 +422,13 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         samples = self._samples
         samples[0] = samples[-1]
         new = samples[1 : n + 1]
-        np.mean(raw.reshape(n, self.n_substeps, 16), axis=1, out=new)
-        new[:, 1:4] = motor_current(new[:, 1:4], self.current_offset, self.torque_constant, GEAR)
+        np.mean(raw[:, :16].reshape(n, self.n_substeps, 16), axis=1, out=new)
+        if self.drive.current_per_speed > 0.0:  # no-load current from the mean |wheel speed|
+            speed = np.abs(raw[:, 16:19]).reshape(n, self.n_substeps, 3).mean(axis=1)
+            offset = self.current_offset + self.drive.current_per_speed * speed
+        else:
+            offset = self.current_offset
+        new[:, 1:4] = motor_current(new[:, 1:4], offset, self.torque_constant, GEAR)
         if self.sensor_noise:
             noise = self.np_random.standard_normal((n, 15))
             new[:, 1:7] += noise[:, :6] * self._noise_sigma

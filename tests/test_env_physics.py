@@ -22,14 +22,18 @@ def drive(env, action, epochs, pose=(0.0, 0.0, 0.0)):
 
 @pytest.mark.parametrize("action, axis", [(0, 0), (1, 0), (2, 1), (3, 1)])
 @pytest.mark.parametrize("timestep", [0.002, 0.005])
-def test_ten_epochs_on_a_free_floor_travel_075_m(action, axis, timestep):
-    env = RobotinoBoxEnv(arena_size=(6.0, 6.0), timestep=timestep)
+@pytest.mark.parametrize("drive_name", ["v0", "v1"])
+def test_ten_epochs_on_a_free_floor_travel_as_commanded(action, axis, timestep, drive_name):
+    env = RobotinoBoxEnv(arena_size=(6.0, 6.0), timestep=timestep, drive=drive_name)
     _, info = drive(env, action, 10)
     pos = np.array([info["x_position"], info["y_position"]])
     sign = 1.0 if action in (0, 2) else -1.0
     travel = sign * pos[axis]
     drift = abs(pos[1 - axis])
-    assert travel == pytest.approx(0.75, rel=0.03)  # 10 epochs x 0.5 s x 0.15 m/s
+    # 10 epochs x 0.5 s x 0.15 m/s = 0.75 m, less half the set-point ramp from rest (v1: 0.3 s, the
+    # smoothstep's mean is 1/2): 0.15 x (5 - 0.15) = 0.7275 m
+    commanded = 0.15 * (5.0 - env.drive.ramp_time / 2)
+    assert travel == pytest.approx(commanded, rel=0.03)
     assert drift < 0.02
     assert abs(math.degrees(info["yaw"])) < 1.0
 
@@ -64,8 +68,9 @@ def test_sensor_facing_open_space_reads_03_v():
     assert obs[11] == pytest.approx(0.30) and obs[12] == pytest.approx(0.30)
 
 
-def test_driving_into_a_wall_presses_the_bumper_and_raises_the_current():
-    env = RobotinoBoxEnv()
+@pytest.mark.parametrize("drive_name", ["v0", "v1"])
+def test_driving_into_a_wall_presses_the_bumper_and_raises_the_current(drive_name):
+    env = RobotinoBoxEnv(drive=drive_name)
     env.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
     free = [env.step(0) for _ in range(2)][-1]  # 1 s forward, 0.15 m from the start
     assert free[0][0] == 0.0
@@ -81,23 +86,25 @@ def test_driving_into_a_wall_presses_the_bumper_and_raises_the_current():
     assert info["x_position"] == pytest.approx(0.75 - ROBOT_RADIUS, abs=0.005)
 
 
-def test_pushing_a_wall_obliquely_turns_the_robot():
-    env = RobotinoBoxEnv()
+@pytest.mark.parametrize("drive_name", ["v0", "v1"])
+def test_pushing_a_wall_obliquely_turns_the_robot(drive_name):
+    env = RobotinoBoxEnv(drive=drive_name)
     yaw0 = math.radians(30)
     env.reset(seed=0, options={"pose": (0.3, 0.0, yaw0)})
     for _ in range(30):  # 15 s forward into the +x wall
         _, _, _, _, info = env.step(0)
     assert abs(math.degrees(info["yaw"] - yaw0)) > 10.0
     # the torque comes only from the contact: on a free floor the heading holds
-    free = RobotinoBoxEnv(arena_size=(6.0, 6.0))
+    free = RobotinoBoxEnv(arena_size=(6.0, 6.0), drive=drive_name)
     free.reset(seed=0, options={"pose": (0.0, 0.0, yaw0)})
     for _ in range(30):
         _, _, _, _, info = free.step(0)
     assert abs(math.degrees(info["yaw"] - yaw0)) < 1.0
 
 
-def test_ten_thousand_random_epochs_stay_sane():
-    env = RobotinoBoxEnv()
+@pytest.mark.parametrize("drive_name", ["v0", "v1"])
+def test_ten_thousand_random_epochs_stay_sane(drive_name):
+    env = RobotinoBoxEnv(drive=drive_name)
     env.reset(seed=11)
     rng = np.random.default_rng(11)
     hx, hy = env.arena_size[0] / 2, env.arena_size[1] / 2

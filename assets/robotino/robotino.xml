@@ -114,5 +114,10 @@
     <rangefinder name="IR7" site="IR7"/>
     <rangefinder name="IR8" site="IR8"/>
     <rangefinder name="IR9" site="IR9"/>
+    <!-- wheel speeds about the axles (rad/s): the speed-dependent no-load current of RobotinoBox-v1;
+         sensors do not act on the dynamics, so v0 is unchanged by them -->
+    <actuatorvel name="M1_speed" actuator="motor1"/>
+    <actuatorvel name="M2_speed" actuator="motor2"/>
+    <actuatorvel name="M3_speed" actuator="motor3"/>
   </sensor>
 </mujoco>

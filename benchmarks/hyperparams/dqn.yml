@@ -1,6 +1,6 @@
 # Stable-Baselines3 DQN on RobotinoBox-v0, in the RL Baselines3 Zoo layout (hyperparams/dqn.yml).
 # `python -m benchmarks.compare --hyperparams default` uses the `default` block alone;
-# `--hyperparams zoo` uses `default` updated by the `RobotinoBox-v0` block.
+# `--hyperparams zoo` uses `default` updated by the block of the env (RobotinoBox-v0, RobotinoBox-v1).
 # Not in the files: the budget (`n_timesteps` in the Zoo) comes from `--steps`; exploration_fraction
 # is a share of it. No observation normalisation (as the Zoo's CartPole).
 
@@ -26,7 +26,7 @@ default:
 
 # Almost tuned, and for CartPole-v1, not for this env: the RL Zoo's "# Almost Tuned" CartPole-v1
 # block (DLR-RM/rl-baselines3-zoo, hyperparams/dqn.yml; n_timesteps 5e4 there).
-RobotinoBox-v0:
+RobotinoBox-v0: &zoo
   learning_rate: !!float 2.3e-3
   batch_size: 64
   buffer_size: 100000
@@ -39,3 +39,6 @@ RobotinoBox-v0:
   exploration_final_eps: 0.04
   policy_kwargs:
     net_arch: [256, 256]
+
+# The same values for RobotinoBox-v1 (the drive changed, not the task).
+RobotinoBox-v1: *zoo

@@ -1,6 +1,6 @@
 # Stable-Baselines3 PPO on RobotinoBox-v0, in the RL Baselines3 Zoo layout (hyperparams/ppo.yml).
 # `python -m benchmarks.compare --hyperparams default` uses the `default` block alone;
-# `--hyperparams zoo` uses `default` updated by the `RobotinoBox-v0` block.
+# `--hyperparams zoo` uses `default` updated by the block of the env (RobotinoBox-v0, RobotinoBox-v1).
 # Not in the files: the budget (`n_timesteps` in the Zoo) comes from `--steps`; every step of every
 # one of the n_envs parallel envs counts in it. No observation normalisation (as the Zoo's CartPole).
 
@@ -22,7 +22,7 @@ default:
 
 # Tuned, but for CartPole-v1, not for this env: the RL Zoo's "# Tuned" CartPole-v1 block
 # (DLR-RM/rl-baselines3-zoo, hyperparams/ppo.yml; n_timesteps 1e5 there). lin_x = linear from x to 0.
-RobotinoBox-v0:
+RobotinoBox-v0: &zoo
   n_envs: 8
   n_steps: 32
   batch_size: 256
@@ -32,3 +32,6 @@ RobotinoBox-v0:
   ent_coef: 0.0
   learning_rate: lin_0.001
   clip_range: lin_0.2
+
+# The same values for RobotinoBox-v1 (the drive changed, not the task).
+RobotinoBox-v1: *zoo

@@ -34,6 +34,9 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
                    help="Fig. 4's input: raw (default) or all3 = every channel at 3 levels, where exact "
                         "matching can match (written as fig4_all3.*)")
     p.add_argument("--jobs", type=int, help="runs in parallel processes (default 1; one core each)")
+    p.add_argument("--env", dest="env_id", metavar="ID",
+                   help=f"the env (default {d.env_id}; RobotinoBox-v0 gives the first release's figures); "
+                        f"another env's runs go to <out>-<ID> unless --out is given")
     p.add_argument("--out", type=Path, help=f"output folder (default {d.out}; quick {QUICK['out']})")
     p.add_argument("--quick", action="store_true", help="smoke run of seconds: 2 simulated minutes, 2 seeds")
     p.add_argument("--replot", action="store_true", help="redraw PNGs, summaries and claims from saved data")
@@ -44,6 +47,8 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
     given = {k: v for k, v in ns.items() if v is not None and k not in ("quick", "replot")}
     args = replace(d, **{**(QUICK if ns["quick"] else {}), **given}, figures=tuple(f for f in FIGURES if f in figs),
                    quick=ns["quick"], replot=ns["replot"])
+    if args.env_id != d.env_id and "out" not in given:
+        args = replace(args, out=Path(f"{args.out}-{args.env_id}"))
     for f in ("seeds", "jobs"):
         if getattr(args, f) < 1:
             p.error(f"--{f} must be at least 1")
@@ -177,7 +182,8 @@ def write_claims(out: Path) -> dict[str, Any]:
                          f"{names['after']}: {_cell(per['after'])}"])
     versions = library_versions()
     n_seeds = sorted({len(f["seeds"]) for f in figs.values() if "seeds" in f})
-    md = ["# The paper's claims in RobotinoBox-v0", "",
+    env_ids = sorted({f.get("config", {}).get("env_id", "RobotinoBox-v0") for f in figs.values()})
+    md = [f"# The paper's claims in {', '.join(env_ids)}", "",
           f"Values: mean over seeds [95 % Student-t interval]; {'/'.join(map(str, n_seeds))} seeds. Data: "
           "`figN.json`, `runs/`. |r|: max over tau per channel (ii), mean over tau (iv).", "",
           "| claim | quantity | value | value / check |", "|---|---|---|---|"]

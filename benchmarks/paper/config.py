@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-ENV_ID = "RobotinoBox-v0"
+#: the env of the runs unless ``--env`` says otherwise (v0 reproduces the first release's figures)
+ENV_ID = "RobotinoBox-v1"
 EPOCH_S = 0.5  # simulated seconds per epoch (env dt)
 STEPS_PER_MIN = int(60 / EPOCH_S)
 FIGURES = ("fig3", "fig4", "fig5", "fig6", "fig7")
@@ -52,6 +53,7 @@ class PaperArgs:
     quick: bool = False
     replot: bool = False
     progress: bool = True
+    env_id: str = ENV_ID
 
     @property
     def steps(self) -> int:

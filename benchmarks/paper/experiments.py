@@ -29,16 +29,16 @@ def _epochs(minutes: float) -> int:
 def runs_for(fig: str, args: PaperArgs) -> list[Run]:
     seeds, steps = args.seed_list, args.steps
     if fig == "fig3":
-        return [BaseRun("correlation", "raw", seeds[0], steps)]
+        return [BaseRun("correlation", "raw", seeds[0], steps, args.env_id)]
     if fig == "fig4":
-        return [BaseRun(m, args.fig4_input, s, steps) for m in METRICS for s in seeds]
+        return [BaseRun(m, args.fig4_input, s, steps, args.env_id) for m in METRICS for s in seeds]
     if fig == "fig5":
-        return [BaseRun("correlation", "raw", s, steps) for s in seeds]
+        return [BaseRun("correlation", "raw", s, steps, args.env_id) for s in seeds]
     if fig == "fig6":
-        return [BaseRun("correlation", f"ir{lv}", s, steps) for lv in LEVELS for s in seeds]
+        return [BaseRun("correlation", f"ir{lv}", s, steps, args.env_id) for lv in LEVELS for s in seeds]
     if fig == "fig7":
         return [FailureRun(s, steps, args.after_steps, args.fail_start_min * 60.0, args.fail_end_min * 60.0,
-                           args.record_every) for s in seeds]
+                           args.record_every, args.env_id) for s in seeds]
     raise ValueError(f"unknown figure {fig!r}")
 
 
@@ -84,7 +84,7 @@ def build_fig4(args: PaperArgs) -> dict[str, Any]:
     out: dict[str, Any] = {"seeds": args.seed_list, "steps": steps, "window": window, "input": args.fig4_input,
                            "curves": {}, "values": {}}
     for m in METRICS:
-        series = [A.behaviour(load_data(BaseRun(m, args.fig4_input, s, steps), args.out)["epochs"])
+        series = [A.behaviour(load_data(BaseRun(m, args.fig4_input, s, steps, args.env_id), args.out)["epochs"])
                   for s in args.seed_list]
         out["curves"][m] = A.panel_curves(series, window, stride)
         out["values"][m] = _first_last(series, steps, window)
@@ -113,7 +113,7 @@ def summary_fig4(d: dict[str, Any]) -> list[str]:
 
 # ------------------------------------------------------------------------------------ Fig. 5
 def build_fig5(args: PaperArgs) -> dict[str, Any]:
-    recs = [load_data(BaseRun("correlation", "raw", s, args.steps), args.out) for s in args.seed_list]
+    recs = [load_data(BaseRun("correlation", "raw", s, args.steps, args.env_id), args.out) for s in args.seed_list]
     channels = recs[0]["channel_names"]
     maps = {label: [np.array(r["final_correlations"][label]) for r in recs] for label in FIG5_SEQUENCES}
     out: dict[str, Any] = {"seeds": args.seed_list, "steps": args.steps, "channels": channels,
@@ -140,7 +140,7 @@ def build_fig6(args: PaperArgs) -> dict[str, Any]:
     steps, window = args.steps, args.window
     out: dict[str, Any] = {"seeds": args.seed_list, "steps": steps, "window": window, "curves": {}, "values": {}}
     for lv in LEVELS:
-        series = [A.behaviour(load_data(BaseRun("correlation", f"ir{lv}", s, steps), args.out)["epochs"])
+        series = [A.behaviour(load_data(BaseRun("correlation", f"ir{lv}", s, steps, args.env_id), args.out)["epochs"])
                   for s in args.seed_list]
         out["curves"][str(lv)] = A.panel_curves(series, window, _stride(steps))
         out["values"][str(lv)] = _first_last(series, steps, window)

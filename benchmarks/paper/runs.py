@@ -35,6 +35,7 @@ class BaseRun:
     input: str  # one of INPUTS
     seed: int
     steps: int
+    env_id: str = ENV_ID
 
     @property
     def name(self) -> str:
@@ -48,7 +49,7 @@ class BaseRun:
     def config(self) -> dict[str, Any]:
         from esmc_agent import ESMCConfig
 
-        cfg = {"kind": "base", **asdict(self), "env_id": ENV_ID, "max_episode_steps": self.steps,
+        cfg = {"kind": "base", **asdict(self), "max_episode_steps": self.steps,
                "wrapper": INPUTS[self.input],
                "agent": ESMCConfig(metric=self.metric, seed=self.seed).to_dict(),
                "saved_sequences": {k: list(v) for k, v in SAVED_SEQUENCES.items()}}
@@ -65,10 +66,11 @@ class FailureRun:
     fail_start_s: float  # simulated seconds into the run after training
     fail_end_s: float
     record_every: int
+    env_id: str = ENV_ID
 
     @property
     def base(self) -> BaseRun:
-        return BaseRun("correlation", "raw", self.seed, self.train_steps)
+        return BaseRun("correlation", "raw", self.seed, self.train_steps, self.env_id)
 
     @property
     def name(self) -> str:
@@ -76,7 +78,7 @@ class FailureRun:
                 f"__{self.fail_start_s:g}-{self.fail_end_s:g}s")
 
     def config(self) -> dict[str, Any]:
-        cfg = {"kind": "failure", **asdict(self), "env_id": ENV_ID, "max_episode_steps": self.after_steps,
+        cfg = {"kind": "failure", **asdict(self), "max_episode_steps": self.after_steps,
                "channel": FAILING, "mode": "random", "env_reset_seed": FAILURE_EVAL_SEED + self.seed,
                "base_run": self.base.name, "recorded_sequences": {k: list(v) for k, v in FIG7_SEQUENCES.items()}}
         return json.loads(json.dumps(cfg))
@@ -156,13 +158,13 @@ def load_data(run: Run, out: Path) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------- running
-def make_env(input: str, max_episode_steps: int):
+def make_env(input: str, max_episode_steps: int, env_id: str = ENV_ID):
     import gymnasium as gym
 
     import robotino_env  # noqa: F401  (registers the env in a spawned worker)
     from robotino_env.wrappers import QuantizeObservation
 
-    env = gym.make(ENV_ID, max_episode_steps=max_episode_steps)
+    env = gym.make(env_id, max_episode_steps=max_episode_steps)
     if input == "raw":
         return env
     if input in ("ir3", "ir10"):
@@ -207,7 +209,7 @@ def run_base(run: BaseRun, out: str, progress: bool = False) -> dict[str, Any]:
     from esmc_agent import ESMCAgent
 
     t0 = time.perf_counter()
-    env = make_env(run.input, run.steps)
+    env = make_env(run.input, run.steps, run.env_id)
     agent = ESMCAgent(env, metric=run.metric, seed=run.seed)  # seed also seeds the env's first reset
     bar = _Progress(run.steps, run.name, progress)
     try:
@@ -249,7 +251,7 @@ def run_failure(run: FailureRun, out: str, progress: bool = False) -> dict[str, 
 
     t0 = time.perf_counter()
     base = files(run.base, Path(out))
-    env = SensorFailure(gym.make(ENV_ID, max_episode_steps=run.after_steps), FAILING,
+    env = SensorFailure(gym.make(run.env_id, max_episode_steps=run.after_steps), FAILING,
                         start=run.fail_start_s, end=run.fail_end_s, mode="random")
     agent = ESMCAgent.load(str(base["agent"]), env=env)
     n0 = agent.num_timesteps

@@ -1,0 +1,114 @@
+"""The Robotino's drive, one preset per env version.
+
+RobotinoBox-v0 drives each wheel with a velocity servo integrated by MuJoCo's ``implicitfast``
+integrator, the new set-point applied at once. RobotinoBox-v1 follows the real drive (RobotinoView
+manual, "Motor" and "Omnidrive" function blocks): the set-points are flattened over time (the
+firmware's acceleration factor) before they reach each motor's velocity controller, and a motor
+draws a no-load current that grows with its speed, so a motor that does not turn draws next to
+nothing. The numbers and their sources are in ``assets/robotino/README.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import mujoco
+
+INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+@dataclass(frozen=True)
+class Drive:
+    """One drive model: how set-points become wheel torques, and torques motor currents.
+
+    :param name: the preset's name ("v0", "v1") or "custom".
+    :param integrator: MuJoCo integrator, one of ``INTEGRATORS``.
+    :param ramp_time: seconds over which a wheel's set-point moves from the previous epoch's value
+        to the new one along a smoothstep (0: at once).
+    :param servo_gain: velocity-servo gain kv in N m s/rad at the wheel.
+    :param torque_limit: the servo's torque limit in N m at the wheel (after the 16:1 gear).
+    :param current_offset: the current a motor draws at rest, in A.
+    :param current_per_speed: no-load current per rad/s of wheel speed, in A s/rad.
+    :param torque_constant: motor torque constant k_t in N m/A (current = torque / (16 k_t)).
+    :param timestep: default physics timestep in s for this drive.
+    """
+
+    name: str
+    integrator: str
+    ramp_time: float
+    servo_gain: float
+    torque_limit: float
+    current_offset: float
+    current_per_speed: float
+    torque_constant: float
+    timestep: float
+
+    def __post_init__(self) -> None:
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}")
+        for f in fields(self):
+            if f.name in ("name", "integrator"):
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise TypeError(f"Drive.{f.name} must be a finite number, got {value!r}")
+            positive = f.name in ("servo_gain", "torque_limit", "torque_constant", "timestep")
+            if (value <= 0) if positive else (value < 0):
+                kind = "positive" if positive else "non-negative"
+                raise ValueError(f"Drive.{f.name} must be {kind}, got {value!r}")
+
+    def with_overrides(self, **overrides: Any) -> "Drive":
+        """A copy with the given fields replaced (None values are ignored)."""
+        changes = {k: v for k, v in overrides.items() if v is not None}
+        if not changes:
+            return self
+        return replace(self, name=f"{self.name}, modified", **changes)
+
+
+#: RobotinoBox-v0 as published: the model XML's servo and integrator, set-points at once,
+#: a constant 0.25 A no-load current.
+DRIVE_V0 = Drive(
+    name="v0",
+    integrator="implicitfast",
+    ramp_time=0.0,
+    servo_gain=1.0,
+    torque_limit=0.8,
+    current_offset=0.25,
+    current_per_speed=0.0,
+    torque_constant=0.05,
+    timestep=0.005,
+)
+
+#: RobotinoBox-v1: a 0.3 s smoothstep set-point ramp, the servo (kv 0.5) integrated by MuJoCo's
+#: Euler integrator, and a speed-dependent no-load current (0.02 A at rest, about 0.28 A for a
+#: wheel turning at the 3.25 rad/s of a forward drive). Measured and chosen values:
+#: ``assets/robotino/README.md``.
+DRIVE_V1 = Drive(
+    name="v1",
+    integrator="euler",
+    ramp_time=0.3,
+    servo_gain=0.5,
+    torque_limit=0.8,
+    current_offset=0.02,
+    current_per_speed=0.075,
+    torque_constant=0.05,
+    timestep=0.005,
+)
+
+DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1}
+
+
+def get_drive(drive: "str | Drive") -> Drive:
+    """The preset of that name, or the given Drive itself."""
+    if isinstance(drive, Drive):
+        return drive
+    if isinstance(drive, str) and drive in DRIVES:
+        return DRIVES[drive]
+    raise ValueError(f"drive must be one of {sorted(DRIVES)} or a robotino_env.drive.Drive, got {drive!r}")

@@ -4,10 +4,11 @@
     python -m benchmarks.speed agent [--quick] [--threads N [N ...]] [--passes N] [--out DIR]
     python -m benchmarks.speed all [--quick]
 
-``env``: epochs per second of RobotinoBox-v0, its real-time factor (simulated seconds per wall
+``env``: epochs per second of RobotinoBox-v1 and -v0, their real-time factor (simulated seconds per wall
 second), and the ratio to the bare physics of the same model: the same number of ``mj_step`` calls
 (``mj_step(nstep=...)`` per epoch, no sensors read) and the same through ``mujoco.rollout``, in the
 same process, interleaved in rounds so that machine noise hits all three alike; medians are reported.
+Each version is compared with the bare physics of its own model (v1: the Euler integrator and its servo).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class EnvSpeedArgs:
     epochs: int = 2000
     rounds: int = 5
     timesteps: tuple[float, ...] = (0.002, 0.005)
+    drives: tuple[str, ...] = ("v1", "v0")
     seed: int = 0
 
 
@@ -68,8 +70,8 @@ def env_speed(args: EnvSpeedArgs) -> dict:
     from robotino_env import RobotinoBoxEnv
 
     rows = []
-    for timestep in args.timesteps:
-        env = RobotinoBoxEnv(timestep=timestep)
+    for drive, timestep in [(d, t) for d in args.drives for t in args.timesteps]:
+        env = RobotinoBoxEnv(timestep=timestep, drive=drive)
         env.reset(seed=args.seed)
         actions = np.random.default_rng(args.seed).integers(4, size=args.epochs)
         ctrl = env._action_ctrl[actions]
@@ -85,6 +87,7 @@ def env_speed(args: EnvSpeedArgs) -> dict:
         eps = args.epochs / med["env"]
         rows.append(
             {
+                "env": f"RobotinoBox-{drive}",
                 "timestep": timestep,
                 "physics_steps_per_epoch": env.frame_skip,
                 "env_epochs_per_s": eps,
@@ -101,11 +104,11 @@ def env_speed(args: EnvSpeedArgs) -> dict:
 
 
 def _print_env(result: dict) -> None:
-    print("RobotinoBox-v0 speed (one core, medians of interleaved rounds)")
-    print(f"{'timestep':>9} {'epochs/s':>9} {'RTF':>7} {'bare mj_step':>13} {'bare rollout':>13} {'ratio step':>11} {'ratio rollout':>14}")
+    print("RobotinoBox speed (one core, medians of interleaved rounds)")
+    print(f"{'env':>15} {'timestep':>9} {'epochs/s':>9} {'RTF':>7} {'bare mj_step':>13} {'bare rollout':>13} {'ratio step':>11} {'ratio rollout':>14}")
     for r in result["results"]:
         print(
-            f"{r['timestep']:>9.3f} {r['env_epochs_per_s']:>9.1f} {r['real_time_factor']:>7.1f} "
+            f"{r['env']:>15} {r['timestep']:>9.3f} {r['env_epochs_per_s']:>9.1f} {r['real_time_factor']:>7.1f} "
             f"{r['bare_mj_step_epochs_per_s']:>13.1f} {r['bare_rollout_epochs_per_s']:>13.1f} "
             f"{r['ratio_to_mj_step']:>11.3f} {r['ratio_to_rollout']:>14.3f}"
         )

@@ -1,0 +1,174 @@
+"""RobotinoBox-v1's drive against the targets of issue 11, and v0's published drive beside it.
+
+Every figure is measured on the env's own rollout (benchmarks.drive records each physics step).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from benchmarks.drive import PUSHES, Recorder, free_env, random_run, settle, switch_peaks
+from robotino_env import RobotinoBoxEnv
+from robotino_env.drive import DRIVE_V0, DRIVE_V1, Drive, get_drive
+from robotino_env.robotino_box import GEAR
+
+
+@pytest.mark.parametrize("timestep", [None, 0.002, 0.001])  # None: the default, 5 ms
+def test_v1_no_direction_switch_overshoots_the_set_point_by_more_than_5_percent(timestep):
+    peaks = switch_peaks("v1", timestep)
+    assert len(peaks) == 20  # from rest and from each of the 4 actions, to each of the 4
+    worst = max(peaks, key=peaks.get)
+    assert peaks[worst] <= 1.05, f"{worst}: peak {peaks[worst]:.3f} x the set-point"
+    # and it gets there: every switch reaches within 4 % of the set-point (the P servo sits 2 % low)
+    assert min(peaks.values()) >= 0.96
+
+
+def test_v0_keeps_its_published_overshoot():
+    """v0 stays as released: at 5 ms a start from rest overshoots by a third (v1's reason to exist)."""
+    peaks = switch_peaks("v0")
+    assert peaks[("rest", "forward")] > 1.3
+
+
+def test_v1_heading_holds_and_wheels_stay_down_over_400_random_epochs():
+    run = random_run("v1", epochs=400, seed=0)
+    assert run.yaw_change_deg < 20.0
+    assert run.max_wheel_lift < 0.001  # no wheel's rim ever more than 1 mm above the floor
+    v0 = random_run("v0", epochs=400, seed=0)
+    assert v0.yaw_change_deg > 100.0  # v0 turns on an open floor (issue 11: 160-220 deg)
+
+
+def test_v1_utility_at_the_default_timestep_is_within_3_percent_of_1_ms():
+    coarse, fine = random_run("v1", epochs=200, seed=3), random_run("v1", 0.001, epochs=200, seed=3)
+    assert coarse.utility == pytest.approx(fine.utility, rel=0.03)
+    for term in ("motor_avg", "motor_inc", "accel"):
+        assert coarse.terms[term] == pytest.approx(fine.terms[term], rel=0.03), term
+
+
+def test_v1_default_timestep_is_the_largest_that_converges():
+    """The rule behind 5 ms: at 10 ms, the next whole divisor of a 100 ms sample, a term is off by > 3 %."""
+    coarse, fine = random_run("v1", 0.01, epochs=200, seed=3), random_run("v1", 0.001, epochs=200, seed=3)
+    worst = max(abs(coarse.terms[t] / fine.terms[t] - 1) for t in ("motor_avg", "motor_inc", "accel"))
+    assert worst > 0.03
+    assert RobotinoBoxEnv().model.opt.timestep == 0.005
+
+
+def _forward_obs(drive, pose, epochs):
+    env = RobotinoBoxEnv(sensor_noise=False, drive=drive)
+    env.reset(seed=0, options={"pose": pose})
+    return [env.step(0)[0] for _ in range(epochs)]
+
+
+def test_v1_idle_motor_draws_next_to_nothing_and_a_stall_draws_much_more():
+    free = _forward_obs("v1", (-0.5, 0.0, 0.0), 3)[-1]  # 1.5 s forward, 0.2 m short of the +x wall
+    m13 = free[[1, 3]].mean()
+    assert 0.2 <= m13 <= 0.5  # ENVIRONMENT.md: free driving about 0.2-0.5 A
+    assert free[2] < 0.5 * m13  # M2 does not turn when driving forward
+    assert free[2] < 0.05
+    stall = _forward_obs("v1", (0.45, 0.0, 0.0), 8)[-1]  # pushing the +x wall
+    assert stall[0] == 1.0
+    assert stall[[1, 3]].mean() > 3 * m13
+    assert stall[[1, 3]].mean() > 0.7
+
+
+def test_v1_current_is_the_speed_dependent_no_load_current_plus_the_torque_current():
+    """Each 100 ms sample: I = 0.02 A + 0.075 A s/rad x mean |wheel speed| + mean |torque| / (16 k_t)."""
+    env = RobotinoBoxEnv(arena_size=(6.0, 6.0), sensor_noise=False)
+    env.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
+    speeds = {}
+    for action in (0, 2, 1):
+        env.step(action)
+        raw = env._sensordata[0]  # the epoch's physics steps: |torque| (abs taken) in 1-3, speeds in 16-18
+        n = env.n_substeps
+        torque = raw[-n:, 1:4].mean(axis=0)
+        speeds[action] = speed = np.abs(raw[-n:, 16:19]).mean(axis=0)
+        expected = 0.02 + 0.075 * speed + torque / (GEAR * 0.05)
+        np.testing.assert_allclose(env._samples[-1, 1:4], expected, rtol=1e-9)
+    # set-point wheel speeds x 0.04 m / 0.15 m/s: forward (-0.866, 0, 0.866), left (0.5, -1, 0.5)
+    np.testing.assert_allclose(speeds[0] * 0.04 / 0.15, [0.866, 0.0, 0.866], atol=0.03)
+    np.testing.assert_allclose(speeds[2] * 0.04 / 0.15, [0.5, 1.0, 0.5], atol=0.03)
+
+
+def test_v1_set_point_ramp_is_a_smoothstep_of_0_3_s_in_the_control_sequence():
+    env = RobotinoBoxEnv(arena_size=(6.0, 6.0), sensor_noise=False)
+    env.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
+    env.step(0)
+    env.step(1)  # a reversal: each wheel's set-point goes from +w to -w
+    ctrl = env._control[0]
+    w = env._action_ctrl[0]
+    dt = env.model.opt.timestep
+    # step k runs with the set-point at t = (k + 1) dt: s(x) = 3x^2 - 2x^3, x = t / 0.3 s
+    for k, share in [(0, 3 * (dt / 0.3) ** 2 - 2 * (dt / 0.3) ** 3), (29, 0.5), (59, 1.0), (99, 1.0)]:
+        np.testing.assert_allclose(ctrl[k], w + share * (-w - w), atol=1e-12)
+    # v0 applies a new set-point at once
+    v0 = RobotinoBoxEnv(arena_size=(6.0, 6.0), drive="v0")
+    v0.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
+    v0.step(0)
+    v0.step(1)
+    np.testing.assert_array_equal(v0._control[0], np.broadcast_to(v0._action_ctrl[1], v0._control[0].shape))
+
+
+# ---------------------------------------------------------------- the wall equilibria
+# Figures of `python -m benchmarks.drive --equilibria` (v1, 30 s of pushing, model README).
+def test_v1_sideways_push_settles_at_21_degrees_either_way():
+    left, right = settle("lateral"), settle("lateral_right")
+    assert left["yaw_deg"] == pytest.approx(21.5, abs=1.5)
+    assert right["yaw_deg"] == pytest.approx(-left["yaw_deg"], abs=0.2)  # mirror images
+    assert left["drift_last_5s_deg"] < 0.1  # settled
+
+
+def test_v1_sideways_angle_is_set_by_saturation_and_needs_wall_friction():
+    # all three wheels saturate at 0.4 and 0.8 N m: the same force pattern, the same angle
+    assert settle("lateral", torque_limit=0.4)["yaw_deg"] == pytest.approx(21.0, abs=1.5)
+    # at 1.2 N m the outer wheels' demand (kv x 1.875 rad/s = 0.94 N m) no longer saturates
+    assert settle("lateral", torque_limit=1.2)["yaw_deg"] == pytest.approx(10.3, abs=1.5)
+    # the wall must hold the moment R tau / r_w with friction of at most mu N = mu 2 tau / r_w:
+    # below mu = R / (2 R_hull) = 0.36 it cannot, and the robot keeps turning
+    slippery = settle("lateral", wall_friction=0.25)
+    assert abs(slippery["yaw_deg"]) > 30.0 and slippery["drift_last_5s_deg"] > 5.0
+
+
+@pytest.mark.parametrize("name", ["oblique_30", "oblique_10"])
+def test_v1_oblique_forward_push_squares_up_to_the_wall(name):
+    r = settle(name)
+    assert abs(r["yaw_deg"]) < 1.0  # from 30 or 10 deg to facing the wall squarely
+
+
+def test_v1_corner_push_at_45_degrees_stays_at_45_degrees():
+    r = settle("corner_45")
+    assert r["yaw_deg"] == pytest.approx(45.0, abs=0.5)  # both walls push back alike: no net moment
+
+
+# ---------------------------------------------------------------- the drive presets
+def test_drive_presets_and_overrides():
+    assert get_drive("v0") is DRIVE_V0 and get_drive("v1") is DRIVE_V1
+    assert DRIVE_V0.integrator == "implicitfast" and DRIVE_V0.ramp_time == 0.0
+    env = RobotinoBoxEnv(drive="v1", torque_limit=1.2, ramp_time=0.1)
+    assert env.drive.torque_limit == 1.2 and env.drive.ramp_time == 0.1 and env.drive.name == "v1, modified"
+    np.testing.assert_allclose(env.model.actuator_forcerange, [[-1.2, 1.2]] * 3)
+    with pytest.raises(ValueError, match="drive must be one of"):
+        RobotinoBoxEnv(drive="v2")
+    with pytest.raises(ValueError, match="integrator"):
+        Drive("x", "verlet", 0.0, 1.0, 0.8, 0.25, 0.0, 0.05, 0.005)
+    with pytest.raises(TypeError, match="servo_gain"):
+        Drive("x", "euler", 0.0, True, 0.8, 0.25, 0.0, 0.05, 0.005)
+    with pytest.raises(ValueError, match="torque_limit"):
+        Drive("x", "euler", 0.0, 1.0, 0.0, 0.25, 0.0, 0.05, 0.005)
+
+
+def test_every_push_of_the_table_is_in_the_box():
+    for name, (pose, action, _) in PUSHES.items():
+        RobotinoBoxEnv().reset(seed=0, options={"pose": pose})  # raises if outside
+        assert action in range(4)
+
+
+def test_recorder_reads_the_rollout_state():
+    env = free_env()
+    rec = Recorder(env)
+    env.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
+    qpos, qvel, info = rec.step(0)
+    assert qpos.shape == (env.frame_skip, env.model.nq)
+    np.testing.assert_allclose(qpos[-1], env.data.qpos)  # the last recorded step is the env's state
+    v = rec.body_velocity(qpos, qvel)
+    assert v[-1, 0] == pytest.approx(env.speed, rel=0.05) and abs(v[-1, 1]) < 1e-3
+    assert math.isclose(info["x_position"], float(qpos[-1, 0]))

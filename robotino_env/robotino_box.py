@@ -1,4 +1,4 @@
-"""RobotinoBox-v0: a Festo Robotino in a rectangular box (Maye & Engel's collision-avoidance task)."""
+"""RobotinoBox-v1 (and v0): a Festo Robotino in a rectangular box (Maye & Engel's collision-avoidance task)."""
 
 from __future__ import annotations
 
@@ -71,6 +71,20 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     velocity servo about the hull-fixed axle (site transmission), so the free rotation about the
     drive direction plays the passive rollers.
 
+    The drive (``drive="v1"``, the default; ``robotino_env.drive``) is shaped like the real one:
+    a new set-point reaches each wheel's servo along a 0.3 s smoothstep from the last one (the
+    firmware's acceleration factor), the servo (kv 0.5 N m s/rad, torque limit 0.8 N m) runs under
+    MuJoCo's Euler integrator, and a motor draws a no-load current that grows with its speed. A
+    direction change is then a controlled transient: no overshoot, the heading holds on an open
+    floor (0.5 deg over 400 random epochs), and every figure agrees with a 1 ms timestep within
+    3 % at the default 5 ms. ``drive="v0"`` is the first release's drive (set-points at once,
+    ``implicitfast``, constant 0.25 A), which overshoots by 36-50 % at 5 ms.
+
+    Pushing a wall, the servos saturate. Equilibria (v1, model README): a sideways push settles at
+    +-21.5 deg (the same for every torque limit at which all three wheels saturate; 10 deg at
+    1.2 N m; no equilibrium below a wall friction of 0.36); a forward push from 10-30 deg squares up
+    to 0 deg; a 45 deg push into a corner stays at 45 deg.
+
     ## Action Space
     ``Discrete(4)``: a body-velocity set-point of ``speed`` (0.15 m/s) held for the whole epoch.
 
@@ -93,8 +107,9 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     | 7-15 | IR1 ... IR9       | V      | [0, 3.5]    | mean Sharp IR voltage                | rangefinder ``IR{i}`` |
 
     IR1 points straight ahead, then every 40 degrees counter-clockwise (IR3 at 80 deg left, IR7 at
-    240 deg, i.e. 120 deg right). Motor current: ``I = I0 + |tau| / (16 k_t)`` with tau the wheel
-    torque. IR: the API2 voltage table between 4 and 41 cm, 3.03 V at 3 cm and below (WEBOTS),
+    240 deg, i.e. 120 deg right). Motor current: ``I = I0 + c |omega| + |tau| / (16 k_t)`` with tau
+    the wheel torque and omega the wheel speed (v1: I0 = 0.02 A, c = 0.075 A s/rad; v0: I0 = 0.25 A,
+    c = 0). IR: the API2 voltage table between 4 and 41 cm, 3.03 V at 3 cm and below (WEBOTS),
     0.3 V beyond 41 cm. Noise (``sensor_noise=True``) is Gaussian per 10 Hz sample.
 
     ## Rewards
@@ -112,6 +127,12 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     walls. Measured with the correlation controller, seeds 0 and 1, epochs 2,400-3,600 of 3,600:
     collision rate 0.136 / 0.146 in m/s^2 (a uniformly random policy: 0.148) against 0.068 / 0.073
     in g (first 600 epochs: 0.170 / 0.147). ``utility_accel_unit="m/s^2"`` restores the spec's unit.
+    These figures are v0's. Under v1's ramp a reversal changes the acceleration by at most about
+    1.5 m/s^2 between samples, so m/s^2 no longer saturates the term; measured again on v1 (same
+    controller and protocol, seeds 0-2): collision rate in epochs 2,400-3,600 0.021 / 0.036 / 0.090
+    (mean 0.049) in g against 0.074 / 0.069 / 0.059 (mean 0.067) in m/s^2 (first 600 epochs:
+    0.160 / 0.147 / 0.100 against 0.143 / 0.132 / 0.152). g is lower in 2 of 3 seeds and on the
+    mean, not in every seed; v1 keeps g, so that v0 and v1 rewards share their unit.
 
     ## Starting State
     ``reset(options={"pose": (x, y, yaw)})`` places the robot (m, m, rad; the box centre is the
@@ -126,13 +147,17 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
       size; both end walls must be within IR range (0.41 m) across the short side.
     - ``speed=0.15``: set-point in m/s (AUTHORS: 150 mm/s).
     - ``epoch_duration=0.5``, ``sample_rate=10.0``: seconds per epoch, samples per second.
-    - ``timestep=0.005``: physics step in s. The spec default is 2 ms "(5 ms if measured stable)"; at
-      5 ms the drive, wall-push and 10,000-epoch checks give the same figures as at 2 ms (model
-      README) at 2.4 times the speed, so 5 ms is the default; 0.002 stays available.
+    - ``drive="v1"``: the drive preset, "v1" or "v0", or a ``robotino_env.drive.Drive``;
+      ``ramp_time`` (s) and ``torque_limit`` (N m at the wheel) override its values.
+    - ``timestep`` (None: the drive's, 5 ms): physics step in s. v1's 5 ms is the convergence rule's
+      result: the largest whole divisor of a 100 ms sample at which the drive figures, the mean
+      utility and each utility term agree with 1 ms within 3 % (10 ms: motor_inc 5.7 % off). v0's
+      5 ms was chosen because its wall-push and 10,000-epoch checks matched 2 ms.
     - ``sensor_noise=True``; ``ir_noise=0.10`` (relative sigma, WEBOTS), ``current_noise=0.02`` A,
       ``accel_noise=0.05`` m/s^2 (**choice**).
-    - ``current_offset=0.25`` A and ``torque_constant=0.05`` N m/A (**choice**: free driving reads about
-      0.25-0.3 A, a stall about 1.25 A; the AUTHORS' current levels sit at 0.33 and 0.67 A).
+    - ``current_offset`` (None: the drive's; v1 0.02 A, v0 0.25 A) and ``torque_constant`` (0.05 N m/A)
+      (**choice**: free driving reads about 0.28-0.29 A, a stall about 1.0 A (v1) or 1.25 A (v0); the
+      AUTHORS' current levels sit at 0.33 and 0.67 A).
     - ``bumper_threshold=1.0`` N: mean contact force over a 100 ms sample that closes the switch
       (**choice**).
     - ``utility_accel_unit="g"``: the unit of ``d_accel`` in the utility, "g" or "m/s^2" (see Rewards).
@@ -140,7 +165,9 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
       ``xml_file`` (another scene with the same names).
 
     ## Version History
-    - v0: first release.
+    - v1: the real Robotino's drive: set-point ramp, Euler-integrated servo, speed-dependent no-load
+      current; converged in its timestep. ``d_accel`` stays in g (measured again, see Rewards).
+    - v0: first release (``gym.make("RobotinoBox-v0")`` still gives its published numbers).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 2}

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEnv
+from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEnv, SimulationError
 
-__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "RobotinoBoxEnv", "ENV_ID"]
+__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "RobotinoBoxEnv", "SimulationError", "ENV_ID"]
 __version__ = "0.1.0"
 
 ENV_ID = "RobotinoBox-v0"

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+from numbers import Real
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -37,6 +39,41 @@ WALL_HEIGHT = 0.25
 _OBS_LOW = np.array([0.0] + [0.0] * 3 + [-30.0] * 3 + [0.0] * 9, dtype=np.float32)
 _OBS_HIGH = np.array([1.0] + [2.0] * 3 + [30.0] * 3 + [3.5] * 9, dtype=np.float32)
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+#: Largest physics timestep the env accepts, in s. Measured on RobotinoBox-v0 (MuJoCo 4.0.1,
+#: timesteps 0.1 / n): the drive (10 epochs each way on a free floor: travel within 3 % of 0.75 m,
+#: drift under 2 cm, yaw under 1 deg), a wall push (stall, bumper, position) and 2,000 random
+#: epochs (no warning, inside the box, upright) hold up to 12.5 ms; at 14.3 ms the drive drifts
+#: 2.7 cm and turns 2.5 deg; at 0.1 s the robot sinks 3-5 cm into the floor, drives backwards and
+#: leaves the box. 10 ms keeps a margin below 12.5 ms.
+TIMESTEP_MAX = 0.01
+_TIMESTEP_WHY = (
+    " (measured: the drive, wall pushes and 2,000 random epochs stay sane up to 12.5 ms, not at 14.3 ms;"
+    " with 1 / (sample_rate * timestep) a whole number: 0.01, 0.005 (default), 0.0025, 0.002, 0.001, ...)"
+)
+
+
+class SimulationError(RuntimeError):
+    """MuJoCo reported a warning, or the state left the physical range, during an epoch.
+
+    The env refuses to return such a state (MuJoCo resets a diverged simulation to the model's origin,
+    which would look like a teleported robot); call ``reset()`` before the next ``step``.
+    """
+
+
+def _check_real(
+    name: str, value: Any, low: float, high: float, unit: str, low_open: bool = False, why: str = ""
+) -> None:
+    """Refuse a constructor argument that is not a real number (bools are not) in its range."""
+    allowed = f"in {'(' if low_open else '['}{low:g}, {high:g}] {unit}" if math.isfinite(high) else (
+        f"finite and {'> ' if low_open else '>= '}{low:g} {unit}"
+    )
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real):
+        raise TypeError(f"{name} must be a real number {allowed}, got {value!r} of type {type(value).__name__}")
+    v = float(value)
+    if not (math.isfinite(v) and (v > low if low_open else v >= low) and v <= high):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}{why}")
 
 
 def wheel_speeds(velocity_xy: np.ndarray, omega: float = 0.0) -> np.ndarray:
@@ -120,25 +157,52 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     Never terminates; registered with ``max_episode_steps=9600`` (the paper's 80 minutes).
 
     ## Arguments
-    - ``arena_size=(1.5, 0.9)``: interior length (x) and width (y) in m. **Choice**: the paper gives no
-      size; both end walls must be within IR range (0.41 m) across the short side.
-    - ``speed=0.15``: set-point in m/s (AUTHORS: 150 mm/s).
-    - ``epoch_duration=0.5``, ``sample_rate=10.0``: seconds per epoch, samples per second.
-    - ``timestep=0.005``: physics step in s. The spec default is 2 ms "(5 ms if measured stable)"; at
-      5 ms the drive, wall-push and 10,000-epoch checks give the same figures as at 2 ms (model
-      README) at 2.4 times the speed, so 5 ms is the default; 0.002 stays available.
-    - ``sensor_noise=True``; ``ir_noise=0.10`` (relative sigma, WEBOTS), ``current_noise=0.02`` A,
-      ``accel_noise=0.05`` m/s^2 (**choice**).
-    - ``current_offset=0.25`` A and ``torque_constant=0.05`` N m/A (**choice**: free driving reads about
-      0.25-0.3 A, a stall about 1.25 A; the AUTHORS' current levels sit at 0.33 and 0.67 A).
-    - ``bumper_threshold=1.0`` N: mean contact force over a 100 ms sample that closes the switch
+    Every argument is checked when the env is made: a wrong type raises ``TypeError`` (bools are not
+    numbers, numbers are not bools), a value out of its range ``ValueError``, each saying what is
+    allowed. Numbers may be Python or numpy scalars.
+
+    - ``arena_size=(1.5, 0.9)``: interior length (x) and width (y) in m, positive and finite, with room
+      for the robot and ``start_clearance``. **Choice**: the paper gives no size; both end walls must
+      be within IR range (0.41 m) across the short side.
+    - ``speed=0.15``: set-point in m/s (AUTHORS: 150 mm/s); > 0 and at most what the servos'
+      ``ctrlrange`` (+-10 rad/s) can command: 0.4 m/s (sideways, the rear wheel turns fastest).
+    - ``epoch_duration=0.5``, ``sample_rate=10.0``: seconds per epoch, samples per second; positive,
+      with a whole number of samples per epoch.
+    - ``timestep=0.005``: physics step in s, in (0, 0.01] (``TIMESTEP_MAX``) with
+      ``1 / (sample_rate * timestep)`` a whole number. The spec default is 2 ms "(5 ms if measured
+      stable)"; at 5 ms the drive, wall-push and 10,000-epoch checks give the same figures as at 2 ms
+      (model README) at 2.4 times the speed, so 5 ms is the default; 0.002 stays available. **Measured
+      range**: the drive (travel within 3 % of 0.75 m, drift under 2 cm, yaw under 1 deg), a wall
+      push and 2,000 random epochs stay sane up to 12.5 ms; at 14.3 ms the drive drifts 2.7 cm and
+      turns 2.5 deg, at 33 ms it travels only 0.60 m and the stall current halves, at 0.1 s the robot
+      sinks into the floor and drives backwards. 10 ms leaves a margin.
+    - ``sensor_noise=True`` (a bool); ``ir_noise=0.10`` (relative sigma, WEBOTS; in [0, 1]),
+      ``current_noise=0.02`` A (in [0, 2]), ``accel_noise=0.05`` m/s^2 (in [0, 30]) (**choice**).
+    - ``current_offset=0.25`` A (in [0, 2]) and ``torque_constant=0.05`` N m/A (> 0) (**choice**: free
+      driving reads about 0.25-0.3 A, a stall about 1.25 A; the AUTHORS' current levels sit at 0.33 and
+      0.67 A).
+    - ``bumper_threshold=1.0`` N (>= 0): mean contact force over a 100 ms sample that closes the switch
       (**choice**).
     - ``utility_accel_unit="g"``: the unit of ``d_accel`` in the utility, "g" or "m/s^2" (see Rewards).
-    - ``start_clearance=0.05`` m (**choice**), ``render_mode`` ("human", "rgb_array"), ``width``, ``height``,
-      ``xml_file`` (another scene with the same names).
+    - ``start_clearance=0.05`` m (>= 0; **choice**), ``render_mode`` (None, "human", "rgb_array"),
+      ``width``, ``height`` (whole pixels, from 1 to the scene's offscreen buffer, 640 x 480),
+      ``xml_file`` (None, or the path of an existing scene with the same names).
+
+    ``reset(options=...)`` takes None or a dict whose only key is ``"pose"``; another key (a typo
+    such as ``"posee"``) raises ``ValueError``.
+
+    ## Refused states
+    If MuJoCo warns during an epoch (a diverged simulation: ``mjWARN_BADQPOS``, ``BADQVEL``,
+    ``BADQACC``; a full contact or constraint buffer: ``CONTACTFULL``, ``CNSTRFULL``), or the robot's
+    state ends non-finite or outside the box, ``step`` (and ``reset``, for its settling sample)
+    raises ``SimulationError`` (a ``RuntimeError``) naming the warning, the epoch and the simulated
+    time, and what to do. MuJoCo resets a diverged state to the origin, so returning it would
+    teleport the robot; every later ``step`` is refused until ``reset``. The check costs a few
+    microseconds per epoch.
 
     ## Version History
-    - v0: first release.
+    - v0: first release. Later, without a change of its numbers: arguments, reset options and
+      diverged states are refused (``SimulationError``).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 2}
@@ -169,26 +233,49 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             current_noise, accel_noise, current_offset, torque_constant, bumper_threshold,
             start_clearance, utility_accel_unit, render_mode, width, height, xml_file,
         )  # fmt: skip
+        length, width_y = self._check_arena(arena_size)
+        _check_real("speed", speed, 0.0, math.inf, "m/s", low_open=True)
+        _check_real("epoch_duration", epoch_duration, 0.0, math.inf, "s", low_open=True)
+        _check_real("sample_rate", sample_rate, 0.0, math.inf, "Hz", low_open=True)
+        _check_real("timestep", timestep, 0.0, TIMESTEP_MAX, "s", low_open=True, why=_TIMESTEP_WHY)
+        if not isinstance(sensor_noise, (bool, np.bool_)):
+            raise TypeError(
+                f"sensor_noise must be True or False, got {sensor_noise!r} of type {type(sensor_noise).__name__}"
+            )
+        _check_real("ir_noise", ir_noise, 0.0, 1.0, "(relative sigma of the reading)")
+        _check_real("current_noise", current_noise, 0.0, 2.0, "A")
+        _check_real("accel_noise", accel_noise, 0.0, 30.0, "m/s^2")
+        _check_real("current_offset", current_offset, 0.0, 2.0, "A")
+        _check_real("torque_constant", torque_constant, 0.0, math.inf, "N m/A", low_open=True)
+        _check_real("bumper_threshold", bumper_threshold, 0.0, math.inf, "N")
+        _check_real("start_clearance", start_clearance, 0.0, math.inf, "m")
+        if not isinstance(utility_accel_unit, str):
+            raise TypeError(f'utility_accel_unit must be the string "g" or "m/s^2", got {utility_accel_unit!r}')
         if utility_accel_unit not in ("g", "m/s^2"):
             raise ValueError(f'utility_accel_unit must be "g" or "m/s^2", got {utility_accel_unit!r}')
-        length, width_y = self._check_arena(arena_size)
-        for name, value in (
-            ("speed", speed), ("epoch_duration", epoch_duration), ("sample_rate", sample_rate),
-            ("timestep", timestep), ("torque_constant", torque_constant),
-        ):  # fmt: skip
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        for name, value in (
-            ("ir_noise", ir_noise), ("current_noise", current_noise), ("accel_noise", accel_noise),
-            ("current_offset", current_offset), ("bumper_threshold", bumper_threshold),
-            ("start_clearance", start_clearance),
-        ):  # fmt: skip
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
+        if render_mode is not None and not isinstance(render_mode, str):
+            raise TypeError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
+        for name, value in (("width", width), ("height", height)):
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+                raise TypeError(
+                    f"{name} must be a whole number of pixels >= 1, got {value!r} of type {type(value).__name__}"
+                )
+            if value < 1:
+                raise ValueError(f"{name} must be a whole number of pixels >= 1, got {value!r}")
+        if xml_file is not None:
+            if not isinstance(xml_file, (str, os.PathLike)):
+                raise TypeError(
+                    f"xml_file must be None or a path (str or os.PathLike) to an MJCF scene, got {xml_file!r}"
+                )
+            if not Path(xml_file).is_file():
+                raise FileNotFoundError(
+                    f"xml_file {str(xml_file)!r} is not a file; pass None for the bundled scene or the path of "
+                    f"an MJCF scene with the same names as assets/robotino/scene.xml"
+                )
         n_samples = epoch_duration * sample_rate
         n_sub = 1.0 / (sample_rate * timestep)
         if abs(n_samples - round(n_samples)) > 1e-9 or round(n_samples) < 1:
@@ -241,26 +328,33 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self._sensordata = np.zeros((1, self.frame_skip, self.model.nsensordata))
         self._warmstart = np.zeros((1, self.model.nv))
         self._check_sensor_layout()
+        self._check_model_limits()
         # 10 Hz samples in observation order; row 0 is the last sample of the previous epoch
         self._samples = np.zeros((self.n_samples + 1, 16))
         self._noise_sigma = np.array([self.current_noise] * 3 + [self.accel_noise] * 3)
         self._rollout = rollout.Rollout(nthread=0)  # no thread pool: one env, one core
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
+        self._epoch = 0  # epochs since reset, for SimulationError
+        self._sim_error: str | None = None  # set when a step was refused, until reset
+        # the robot's centre must stay inside the walls and below their top
+        self._box_limits = (length / 2, width_y / 2, WALL_HEIGHT)
+        self._views: tuple = (None,)
 
     # ------------------------------------------------------------------ set-up helpers
     @staticmethod
     def _check_arena(arena_size: Sequence[float]) -> tuple[float, float]:
-        try:
-            length, width_y = (float(v) for v in arena_size)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"arena_size must be a pair (length_x, width_y) of positive numbers in metres, got {arena_size!r}"
-            ) from None
+        allowed = "a pair (length_x, width_y) of positive finite numbers in metres"
+        if isinstance(arena_size, (str, bytes)) or not hasattr(arena_size, "__iter__"):
+            raise TypeError(f"arena_size must be {allowed}, got {arena_size!r}")
+        values = tuple(arena_size)
+        if len(values) != 2:
+            raise ValueError(f"arena_size must be {allowed}, got {arena_size!r} ({len(values)} values)")
+        if any(isinstance(v, (bool, np.bool_)) or not isinstance(v, Real) for v in values):
+            raise TypeError(f"arena_size must be {allowed} (bools are not numbers), got {arena_size!r}")
+        length, width_y = (float(v) for v in values)
         if not (math.isfinite(length) and math.isfinite(width_y) and length > 0 and width_y > 0):
-            raise ValueError(
-                f"arena_size must be a pair (length_x, width_y) of positive numbers in metres, got {arena_size!r}"
-            )
+            raise ValueError(f"arena_size must be {allowed}, got {arena_size!r}")
         return length, width_y
 
     @staticmethod
@@ -297,6 +391,25 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         if self.model.nsensordata != 16:
             raise ValueError(f"{self.xml_file}: expected 16 sensor values, the model has {self.model.nsensordata}")
 
+    def _check_model_limits(self) -> None:
+        """Refuse a speed the servos' ctrlrange would clip, and a render size the framebuffer lacks."""
+        m = self.model
+        limited = m.actuator_ctrllimited.astype(bool)
+        if limited.any():
+            need = np.abs(self._action_ctrl[:, limited]).max()
+            have = np.abs(m.actuator_ctrlrange[limited]).max(axis=1).min()
+            if need > have:
+                raise ValueError(
+                    f"speed must be at most {self.speed * have / need:.4g} m/s with this model, got {self.speed!r}: "
+                    f"its wheel set-points ({need:.4g} rad/s) would exceed the actuators' ctrlrange (+-{have:g})"
+                )
+        for name, value, limit in (("width", self.width, m.vis.global_.offwidth),
+                                   ("height", self.height, m.vis.global_.offheight)):  # fmt: skip
+            if value > limit:
+                raise ValueError(
+                    f"{name} must be in 1..{limit} pixels (the scene's <visual><global off{name}>), got {value}"
+                )
+
     @property
     def dt(self) -> float:
         """Seconds of simulated time per env step (one epoch)."""
@@ -307,11 +420,12 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        pose = None if options is None else options.get("pose")
+        pose = self._check_options(options)
         if pose is None:
             x, y, yaw = self._random_pose()
         else:
             x, y, yaw = self._check_pose(pose)
+        self._sim_error, self._epoch = None, 0
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:3] = (x, y, 0.0)
         self.data.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -325,6 +439,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._check_action(action)
+        self._epoch += 1
         self._control[:] = self._action_ctrl[a]
         samples = self._simulate(self.frame_skip)
         obs = self._epoch_observation(samples)
@@ -345,6 +460,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         row 0 holds the last sample before them. Each sample is the mean over its 100 ms of physics
         steps, the sensordata order of the MJCF being the observation order.
         """
+        if self._sim_error is not None:
+            raise SimulationError(f"call reset() first: an earlier step was refused ({self._sim_error})")
         mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
         self._warmstart[0] = self.data.qacc_warmstart
         self._rollout.rollout(
@@ -358,6 +475,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             skip_checks=True,
             nstep=nstep,
         )  # leaves self.data in the final state, as nstep mj_step calls would
+        self._check_physics(nstep)
         raw = self._sensordata[0, :nstep]
         np.abs(raw[:, 1:4], out=raw[:, 1:4])  # |wheel torque|
         raw[:, 7:16] = ir_voltage(raw[:, 7:16])
@@ -374,6 +492,47 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         new[:, 0] = new[:, 0] > self.bumper_threshold
         np.clip(new, _OBS_LOW, _OBS_HIGH, out=new)
         return new
+
+    def _check_physics(self, nstep: int) -> None:
+        """Raise SimulationError if MuJoCo warned during the rollout or the state is not physical.
+
+        ``mujoco.rollout`` clears the warning counters when it starts and stops stepping at the
+        first warning; MuJoCo has by then reset a diverged state to the model's origin. A state
+        can also leave the box without a warning (a huge velocity tunnels through a wall).
+        """
+        if self._views[0] is not self.data:  # views into mjData, made once: reading them is cheap
+            d = self.data
+            self._views = (d, d.warning.number, d.qpos, d.qvel)
+        _, warnings, q, v = self._views
+        hx, hy, hz = self._box_limits
+        # a NaN fails every comparison; a non-finite qpos needs a non-finite qvel (or a warning)
+        if (not np.count_nonzero(warnings) and abs(q[0]) < hx and abs(q[1]) < hy and abs(q[2]) < hz
+                and math.isfinite(np.dot(v, v))):  # fmt: skip
+            return
+        t0 = float(self._state[0])
+        where = f"epoch {self._epoch} after reset" if self._epoch else "reset's settling sample"
+        when = f"{where}, simulated time {t0:.3f}-{t0 + nstep * self.model.opt.timestep:.3f} s"
+        raised = [i for i, w in enumerate(self.data.warning) if w.number]
+        if raised:
+            names = ", ".join(
+                f"{mujoco.mjtWarning(i).name} ({mujoco.mju_warningText(i, int(self.data.warning[i].lastinfo))})"
+                for i in raised
+            )
+            full = {mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL}
+            todo = (
+                "increase <size memory=...> in the scene" if all(i in full for i in raised) else
+                f"use a smaller timestep (this env: {self.model.opt.timestep:g} s; allowed up to {TIMESTEP_MAX:g} s) "
+                f"and do not set huge or non-finite values in data.qpos / data.qvel"
+            )  # fmt: skip
+            msg = f"MuJoCo warned during {when}: {names}. MuJoCo resets such a state to the origin, so it is refused"
+        else:
+            todo = (f"use a smaller timestep (this env: {self.model.opt.timestep:g} s) and do not set huge or "
+                    f"non-finite values in data.qpos / data.qvel")  # fmt: skip
+            msg = (f"the state after {when} is not physical: position {np.round(q[:3], 4).tolist()} m "
+                   f"(the robot must stay inside the {2 * hx:g} x {2 * hy:g} m box, |z| < {hz:g} m), "
+                   f"finite: {bool(np.isfinite(q).all() and np.isfinite(self.data.qvel).all())}")  # fmt: skip
+        self._sim_error = msg
+        raise SimulationError(f"{msg}. What to do: call reset(); {todo}")
 
     def _epoch_observation(self, samples: np.ndarray) -> np.ndarray:
         obs = samples.mean(axis=0).astype(np.float32)
@@ -409,6 +568,17 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
                 f"action must be an integer in 0..3 (0 forward, 1 backward, 2 left, 3 right), got {raw!r}"
             )
         return int(action)
+
+    def _check_options(self, options: Any) -> Any:
+        """The pose of ``reset(options=...)``: None, or a dict whose only key is ``"pose"``."""
+        if options is None:
+            return None
+        if not isinstance(options, dict):
+            raise TypeError(f'options must be None or a dict with the key "pose", got {options!r}')
+        unknown = sorted(set(options) - {"pose"}, key=str)
+        if unknown:
+            raise ValueError(f'unknown reset option(s) {unknown}; the allowed key is "pose": (x, y, yaw)')
+        return options.get("pose")
 
     def _free_half_extent(self) -> tuple[float, float]:
         length, width_y = self.arena_size

@@ -169,9 +169,15 @@ def test_numpy_integer_actions_are_accepted(env):
     env.step(np.array([1]))
 
 
-@pytest.mark.parametrize("arena", [(0, 0.9), (1.5, -1), (1.5,), "big", (0.3, 0.9)])
+@pytest.mark.parametrize("arena", [(0, 0.9), (1.5, -1), (1.5,), (0.3, 0.9)])
 def test_bad_arena(arena):
     with pytest.raises(ValueError, match="arena_size"):
+        RobotinoBoxEnv(arena_size=arena)
+
+
+@pytest.mark.parametrize("arena", ["big", 1.5, ("1.5", "0.9")])
+def test_arena_of_the_wrong_type(arena):
+    with pytest.raises(TypeError, match="arena_size"):
         RobotinoBoxEnv(arena_size=arena)
 
 

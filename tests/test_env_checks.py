@@ -15,6 +15,12 @@ from robotino_env.robotino_box import TIMESTEP_MAX
 ENV_IDS = ["RobotinoBox-v0"]
 
 
+@pytest.fixture(autouse=True)
+def _mujoco_log_in_tmp(tmp_path, monkeypatch):
+    """MuJoCo appends each warning to MUJOCO_LOG.TXT in the working directory: keep it out of the repo."""
+    monkeypatch.chdir(tmp_path)
+
+
 def construct(env_id, **kwargs):
     """The env class of ``env_id`` with its registered kwargs, bypassing gym.make's own render_mode
     handling (which trips over a non-string render_mode before the env can refuse it)."""

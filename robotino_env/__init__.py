@@ -14,9 +14,9 @@ from __future__ import annotations
 import gymnasium as gym
 
 from robotino_env.drive import DRIVES, Drive
-from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEnv
+from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEnv, SimulationError
 
-__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "DRIVES", "Drive", "RobotinoBoxEnv", "ENV_ID", "ENV_IDS"]
+__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "DRIVES", "Drive", "RobotinoBoxEnv", "SimulationError", "ENV_ID", "ENV_IDS"]
 __version__ = "0.2.0"
 
 #: The env id benchmarks and examples use by default.

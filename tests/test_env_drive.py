@@ -172,3 +172,13 @@ def test_recorder_reads_the_rollout_state():
     v = rec.body_velocity(qpos, qvel)
     assert v[-1, 0] == pytest.approx(env.speed, rel=0.05) and abs(v[-1, 1]) < 1e-3
     assert math.isclose(info["x_position"], float(qpos[-1, 0]))
+
+
+def test_drive_benchmark_quick_writes_its_table(tmp_path):
+    from benchmarks import drive
+
+    drive.main(["--quick", "--out", str(tmp_path)])
+    text = (tmp_path / "drive.md").read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| v1 |")]
+    assert len(rows) == 3  # 5 ms and 1 ms, then the currents
+    assert "5 ms" in rows[0] and "1 ms" in rows[1] and " A |" in rows[2]

@@ -8,9 +8,8 @@ for speed, :mod:`~esmc_agent.kernels` (the per-step loops compiled with numba, w
 and :mod:`~esmc_agent.layout` (each block's records sorted by movement sequence, for those kernels).
 """
 
-from .acting import BRANCHES
 from .agent import ESMCAgent, EvalState
-from .config import EXPLORATIONS, METRICS, ESMCConfig
+from .config import BRANCHES, EXPLORATIONS, METRICS, ESMCConfig
 
 __version__ = "0.1.0"
 

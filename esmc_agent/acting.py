@@ -23,10 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .config import BRANCHES, EXPLORATION, MOMENTUM, PLAN, PLAN_CONTINUED, RANDOM  # noqa: F401 (re-exported)
 from .planning import Prediction
-
-BRANCHES = ("plan", "exploration", "plan_continued", "momentum", "random")
-PLAN, EXPLORATION, PLAN_CONTINUED, MOMENTUM, RANDOM = range(5)
 
 
 @dataclass

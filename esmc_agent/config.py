@@ -1,4 +1,5 @@
-"""The agent's hyperparameters as plain data (saved with the agent), and their validation."""
+"""The agent's hyperparameters as plain data (saved with the agent), their validation, and the names the
+modules share (metrics, exploration rules, the branches of the acting rule)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,10 @@ from dataclasses import dataclass
 
 METRICS = ("correlation", "euclidean", "exact")
 EXPLORATIONS = ("momentum", "random", "other")
+#: the branches of the acting rule (spec/AGENT.md, Acting), in the order of their indices; the log keeps the
+#: index, :mod:`~esmc_agent.acting` chooses it
+BRANCHES = ("plan", "exploration", "plan_continued", "momentum", "random")
+PLAN, EXPLORATION, PLAN_CONTINUED, MOMENTUM, RANDOM = range(5)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ import numbers
 import numpy as np
 
 from ._grow import ensure_capacity
-from .acting import BRANCHES
+from .config import BRANCHES
 
 #: fixed columns and their dtypes
 COLUMNS: dict[str, type] = {

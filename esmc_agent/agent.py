@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -11,13 +12,17 @@ import numpy as np
 from gymnasium import spaces
 
 from . import acting, kernels, persistence
-from .config import ESMCConfig
+from .config import PLAN, ESMCConfig
 from .context import Context
 from .correlations import CorrelationWindows
 from .features import FeatureScaler
 from .log import StepLog
 from .memory import Memory, sequence_code
 from .planning import Planner, Prediction
+from .utility import Utility, UtilitySpec, from_utility_fn
+
+#: version of the layout of :meth:`ESMCAgent.state` (and of the save format; version 1 had no utility)
+STATE_VERSION = 2
 
 
 class EvalState:
@@ -29,7 +34,8 @@ class EvalState:
 
 class ESMCAgent:
     """The eSMC controller of Maye & Engel (Methods A-C), for any env with a ``Discrete`` action space
-    and a ``Box`` observation space; the reward is the utility (or ``utility_fn(reward, info)``).
+    and a ``Box`` observation space; the utility u(t) is the reward (the paper), the reward scaled to
+    [-1, 0] (``utility="scaled"``), or any ``f(reward, terminated, truncated, info)``.
 
     The algorithm is ``spec/AGENT.md``. At each step the agent records the eSMCs of all history lengths
     h = 0..H with u(t) and completes them one step later with m(t+1), o(t+1), u(t+1); it matches the
@@ -73,8 +79,13 @@ class ESMCAgent:
     :param exploration: the movement after the draw rejects the best plan: ``"momentum"``, ``"random"``
         or ``"other"`` (see :class:`ESMCConfig`).
     :param seed: seed of the agent's generators and of the env's first reset in :meth:`learn`.
-    :param utility_fn: ``utility_fn(reward, info) -> float``; default: the reward is the utility. Code is
-        not saved: pass it again to :meth:`load`.
+    :param utility: the utility u(t) of a step (:mod:`esmc_agent.utility`). ``"reward"`` (default, the paper):
+        the reward, which the paper's rules assume is in [-U, 0] with 0 best (a reward above 0 warns, once);
+        ``"scaled"``: the reward mapped to [-1, 0] by the running range of the rewards seen, a terminated
+        step -1 (the worst), 0 until the range is known; or a callable
+        ``f(reward, terminated, truncated, info) -> float`` (code is not saved: pass it again to :meth:`load`).
+    :param utility_fn: deprecated: ``utility_fn(reward, info)``, now ``utility=lambda r, term, trunc, info: ...``
+        (still accepted, with a ``DeprecationWarning``).
     :param config: all hyperparameters at once (then leave the keyword ones at their defaults).
     :param threads: threads for the memory scans of each step (see :attr:`threads`); not a
         hyperparameter: the results are the same for any number.
@@ -82,7 +93,7 @@ class ESMCAgent:
 
     def __init__(self, env: gym.Env, metric: str = "correlation", history: int = 3, k: int = 10,
                  horizon: int = 2, window: int = 100, exploration: str = "momentum", seed: int | None = None,
-                 utility_fn: Callable[[float, dict], float] | None = None,
+                 utility: UtilitySpec = "reward", utility_fn: Callable[[float, dict], float] | None = None,
                  config: ESMCConfig | None = None, threads: int = 1) -> None:
         given = dict(metric=metric, history=history, k=k, horizon=horizon, window=window,
                      exploration=exploration, seed=seed)
@@ -90,11 +101,17 @@ class ESMCAgent:
             config = ESMCConfig(**given)
         elif given != ESMCConfig().to_dict():
             raise TypeError("pass the hyperparameters either as config=ESMCConfig(...) or as keywords, not both")
+        utility = _utility_arg(utility, utility_fn, "ESMCAgent")
         self._setup(config, env.observation_space, env.action_space, _names(env, "channel_names"),
-                    _names(env, "action_names"))
+                    _names(env, "action_names"), Utility(utility))
         self.env: gym.Env | None = env
-        self.utility_fn = utility_fn
         self.threads = threads
+
+    @property
+    def utility(self) -> UtilitySpec:
+        """:return: the utility this agent learns with: ``"reward"``, ``"scaled"`` or the callable (read-only)."""
+        u = self._utility
+        return u.mode if u.fn is None else u.fn
 
     @property
     def threads(self) -> int:
@@ -121,12 +138,13 @@ class ESMCAgent:
         self._planner.threads = value
 
     def _setup(self, config: ESMCConfig, obs_space: gym.Space, action_space: gym.Space,
-               channel_names: Sequence[str] | None, action_names: Sequence[str] | None) -> None:
+               channel_names: Sequence[str] | None, action_names: Sequence[str] | None, utility: Utility) -> None:
         if not isinstance(action_space, spaces.Discrete):
             raise TypeError(f"the action space must be gymnasium.spaces.Discrete, got {action_space!r}")
         if not isinstance(obs_space, spaces.Box):
             raise TypeError(f"the observation space must be gymnasium.spaces.Box, got {obs_space!r}")
         self.config = config
+        self._utility = utility
         self.n_moves, self._start = int(action_space.n), int(action_space.start)
         S, H = int(np.prod(obs_space.shape, dtype=np.int64)), config.history
         if (self.n_moves + 1) ** (H + 1) >= 2**62:
@@ -227,7 +245,8 @@ class ESMCAgent:
                 info: dict | None = None) -> None:
         """Learn from the outcome of the action :meth:`act` returned (the env's ``step`` results, in order).
 
-        Records the eSMCs of this step for all history lengths with u = the utility, completes those of
+        Records the eSMCs of this step for all history lengths with u = the utility (from ``reward``,
+        ``terminated``, ``truncated`` and ``info``, see ``utility``), completes those of
         the previous step with (this movement, ``next_obs``, u), updates the correlation windows, logs the
         step, and on ``terminated or truncated`` clears the context (a reset; the memory stays).
 
@@ -241,9 +260,7 @@ class ESMCAgent:
             raise RuntimeError("observe() needs the action of a preceding act() call")
         info = {} if info is None else info
         x = self._scaler.check(next_obs)
-        u = float(self.utility_fn(reward, info)) if self.utility_fn is not None else float(reward)
-        if not math.isfinite(u):
-            raise ValueError(f"the utility must be a finite number, got {u!r} (reward {reward!r})")
+        u = self._utility(reward, terminated, truncated, info)
         self._scaler.update(x)
         decision, pred = self._decision
         m = ctx.pending
@@ -254,7 +271,7 @@ class ESMCAgent:
             ctx.obs[: self.memory.S], info, m + self._start, float(reward), u, decision.branch,
             0 if pred is None else pred.n_similar, math.nan if pred is None else pred.max_distance,
             decision.value, decision.p,
-            pred.level[m] if decision.branch == acting.PLAN and pred is not None else -1,
+            pred.level[m] if decision.branch == PLAN and pred is not None else -1,
             bool(terminated), bool(truncated))
         self.num_timesteps += 1
         if terminated or truncated:
@@ -389,28 +406,146 @@ class ESMCAgent:
         return self._scaler.scaling
 
     # ----- persistence ----------------------------------------------------------------------------
-    def save(self, path: str) -> None:
-        """Save the whole state (memory, windows, context, log, generator states) as plain data.
+    def state(self) -> dict[str, Any]:
+        """The whole state as plain data: dicts and lists of numbers, strings and numpy arrays (copies).
 
-        A zip with ``meta.json`` (versions, config, context, generator states) and ``arrays.npz``; no
-        pickled code. ``utility_fn`` and the env are not saved.
+        What :meth:`save` writes and :meth:`from_state` restores: the config, the utility (its mode, the
+        running range of ``"scaled"``, whether it has warned; a callable only by its name), the spaces and
+        names, the feature scaling, the memory, the correlation windows, the log, the generator states, and
+        the learning and evaluation contexts. ``"version"`` is :data:`STATE_VERSION`. The env is not in it.
+
+        :return: the state.
+        :raises RuntimeError: between :meth:`act` and :meth:`observe` (observe the step first).
+        """
+        if self._decision is not None:
+            raise RuntimeError("state() (or save()) between act() and observe(): observe the step first")
+        obs_space = self.observation_space
+        return {
+            "version": STATE_VERSION,
+            "config": self.config.to_dict(),
+            "utility": self._utility.state(),
+            "spaces": {"obs_low": np.array(obs_space.low), "obs_high": np.array(obs_space.high),
+                       "obs_shape": list(obs_space.shape), "obs_dtype": str(obs_space.dtype),
+                       "n_moves": self.n_moves, "action_start": self._start},
+            "channel_names": list(self.channel_names), "action_names": list(self.action_names),
+            "num_timesteps": self.num_timesteps, "env_seeded": self._env_seeded,
+            "scaler": self._scaler.state(),
+            "memory": self.memory.state(),
+            "windows": self._windows.state(),
+            "log": self.log.state(),
+            "rng": self._rng.bit_generator.state, "eval_rng": self._eval_rng.bit_generator.state,
+            "context": self._ctx.state(), "eval_contexts": [c.state() for c in self._eval.contexts],
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any], env: gym.Env | None = None,
+                   utility: UtilitySpec | None = None) -> ESMCAgent:
+        """The agent of a :meth:`state`; it continues exactly as the one that gave it would have.
+
+        :param state: data from :meth:`state` (not modified).
+        :param env: the env to learn in (its spaces and channel names must match the saved ones), or None
+            for an agent that only predicts.
+        :param utility: None: the saved one (``"reward"`` or ``"scaled"``, with its running range); a
+            callable is not saved, so an agent saved with one needs it here again. Given, it replaces the
+            saved utility (keeping the saved range and warning state where the mode is the same).
+        :return: the agent.
+        :raises ValueError: for another state version, spaces that differ from ``env``'s, or a missing callable.
+        """
+        version = state.get("version")
+        if version != STATE_VERSION:
+            raise ValueError(f"a state of version {version!r}; this esmc_agent reads version {STATE_VERSION} "
+                             "(ESMCAgent.load converts the files of version 1)")
+        sp = state["spaces"]
+        obs_space = spaces.Box(np.asarray(sp["obs_low"]), np.asarray(sp["obs_high"]), tuple(sp["obs_shape"]),
+                               np.dtype(sp["obs_dtype"]))
+        action_space = spaces.Discrete(sp["n_moves"], start=sp["action_start"])
+        if env is not None:
+            _check_env(env, obs_space, action_space, state["channel_names"])
+        saved = state["utility"]
+        if utility is None:
+            if saved["mode"] == "callable":
+                raise ValueError(f"this agent was saved with a callable utility ({saved['name']}); code is not saved: "
+                                 "pass it again, ESMCAgent.load(path, utility=f)")
+            utility = saved["mode"]
+        u = Utility(utility)
+        if u.mode == saved["mode"]:
+            u.set_state(saved)
+        agent = cls.__new__(cls)
+        agent._setup(ESMCConfig(**state["config"]), obs_space, action_space, state["channel_names"],
+                     state["action_names"], u)
+        agent.env = env
+        agent._scaler.set_state(state["scaler"])
+        agent.memory.set_state(state["memory"])
+        agent._windows.set_state(state["windows"])
+        agent.log.set_state(state["log"])
+        agent.num_timesteps, agent._env_seeded = int(state["num_timesteps"]), bool(state["env_seeded"])
+        agent._rng.bit_generator.state = state["rng"]
+        agent._eval_rng.bit_generator.state = state["eval_rng"]
+        agent._ctx.set_state(state["context"])
+        agent._eval.contexts = []
+        for s in state["eval_contexts"]:
+            ctx = Context(agent.memory.S, agent.config.history, agent.n_moves)
+            ctx.set_state(s)
+            agent._eval.contexts.append(ctx)
+        return agent
+
+    def save(self, path: str) -> None:
+        """Save the whole state (:meth:`state`) as plain data: a zip of ``meta.json`` (versions and the state
+        but its arrays) and ``arrays.npz``; no pickled code. The env is not saved, nor a callable utility
+        (a ``UserWarning`` says so: pass it again to :meth:`load`).
 
         :param path: file to write.
         """
-        persistence.save(self, path)
+        state = self.state()
+        if self._utility.fn is not None:
+            warnings.warn(f"the utility is a callable ({self._utility.name}), and code is not saved: "
+                          "ESMCAgent.load(path, utility=f) needs it again", UserWarning, stacklevel=2)
+        persistence.save(state, path)
 
     @classmethod
-    def load(cls, path: str, env: gym.Env | None = None,
+    def load(cls, path: str, env: gym.Env | None = None, utility: UtilitySpec | None = None,
              utility_fn: Callable[[float, dict], float] | None = None) -> ESMCAgent:
         """Load an agent saved by :meth:`save`; it continues exactly as the saved one would have.
+
+        Files of format version 1 (before ``utility``) load too, with the utility ``"reward"`` unless
+        ``utility`` says otherwise (version 1 did not record it).
 
         :param path: the file.
         :param env: the env to learn in (its spaces must match the saved ones); ``learn`` starts with a
             reset, while ``act``/``observe`` continue the saved context.
-        :param utility_fn: the utility function, if the saved agent had one.
+        :param utility: None: the saved one; needed where the agent was saved with a callable (see
+            :meth:`from_state`).
+        :param utility_fn: deprecated: the old ``utility_fn(reward, info)`` (now ``utility=``).
         :return: the agent.
         """
-        return persistence.load(cls, path, env, utility_fn)
+        utility = _utility_arg(utility, utility_fn, "ESMCAgent.load", default=None)
+        return cls.from_state(persistence.load(path), env=env, utility=utility)
+
+
+def _utility_arg(utility: UtilitySpec | None, utility_fn: Callable[[float, dict], float] | None, where: str,
+                 default: UtilitySpec | None = "reward") -> UtilitySpec | None:
+    """The utility of ``utility=`` or the deprecated ``utility_fn=`` (not both)."""
+    if utility_fn is None:
+        return utility
+    if utility is not default:
+        raise TypeError(f"{where}: pass utility= or the deprecated utility_fn=, not both")
+    warnings.warn(f"{where}(utility_fn=...) is deprecated: pass utility=f with f(reward, terminated, truncated, "
+                  "info) -> float (utility_fn(reward, info) is wrapped as such a function)", DeprecationWarning,
+                  stacklevel=3)
+    return from_utility_fn(utility_fn)
+
+
+def _check_env(env: gym.Env, obs_space: spaces.Box, action_space: spaces.Discrete,
+               channel_names: Sequence[str]) -> None:
+    """Raise ValueError where ``env``'s spaces or channel names differ from an agent's."""
+    eo, ea = env.observation_space, env.action_space
+    if not (isinstance(eo, spaces.Box) and eo.shape == obs_space.shape and np.array_equal(eo.low, obs_space.low)
+            and np.array_equal(eo.high, obs_space.high)):
+        raise ValueError(f"env's observation space {eo!r} differs from the saved {obs_space!r}")
+    if ea != action_space:
+        raise ValueError(f"env's action space {ea!r} differs from the saved {action_space!r}")
+    if _names(env, "channel_names") not in (None, tuple(channel_names)):
+        raise ValueError("env's channel_names differ from the saved ones")
 
 
 def _names(env: gym.Env, attr: str) -> Sequence[str] | None:

@@ -119,19 +119,19 @@ class StepLog:
     def __len__(self) -> int:
         return self.n
 
-    def state(self) -> tuple[dict[str, np.ndarray], list[str]]:
-        """:return: (arrays, info column names) for saving."""
-        arrays = {f"log/{name}": a for name, a in self._columns().items()}
-        arrays["log_obs"] = self._obs[: self.n]
-        arrays.update({f"log_info/{i}": a[: self.n] for i, a in enumerate(self._info.values())})
-        return arrays, list(self._info)
+    def state(self) -> dict:
+        """:return: the log as plain data (copies): ``columns`` (the fixed columns by name), ``obs``, and the
+        info columns as ``info_names`` with ``info`` (two lists, so that any key stays as it was)."""
+        return {"columns": self._columns(), "obs": self._obs[: self.n].copy(), "info_names": list(self._info),
+                "info": [a[: self.n].copy() for a in self._info.values()]}
 
-    def set_state(self, arrays: dict[str, np.ndarray], info_names: list[str]) -> None:
-        """:param arrays: as saved by :meth:`state`. :param info_names: the info columns' names."""
-        self._action = np.array(arrays["log/action"], np.int64)
-        self._fixed = np.stack([np.asarray(arrays[f"log/{name}"], np.float64) for name in _FIXED], axis=1).reshape(
+    def set_state(self, state: dict) -> None:
+        """:param state: data saved by :meth:`state`."""
+        columns = state["columns"]
+        self._action = np.array(columns["action"], np.int64)
+        self._fixed = np.stack([np.asarray(columns[name], np.float64) for name in _FIXED], axis=1).reshape(
             self._action.size, len(_FIXED))
         self._pending = []
-        self._obs = np.array(arrays["log_obs"], np.float32)
-        self._info = {name: np.array(arrays[f"log_info/{i}"]) for i, name in enumerate(info_names)}
+        self._obs = np.array(state["obs"], np.float32)
+        self._info = {name: np.array(a) for name, a in zip(state["info_names"], state["info"])}
         self.n = int(self._action.size)

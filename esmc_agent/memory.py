@@ -178,6 +178,21 @@ class Memory:
         b.m2[col] = next_next_move
         b.u2[col] = u
 
+    def state(self) -> dict:
+        """:return: the memory as plain data (copies): ``sizes``, ``u_sum``, ``u_count`` and one dict of arrays
+        per block (:meth:`Block.state`)."""
+        return {"sizes": self.sizes.copy(), "u_sum": float(self.u_sum), "u_count": int(self.u_count),
+                "blocks": [b.state() for b in self.blocks]}
+
+    def set_state(self, state: dict) -> None:
+        """:param state: data saved by :meth:`state` (for this memory's movements, channels and H)."""
+        if len(state["blocks"]) != self.n_moves:
+            raise ValueError(f"a memory of {len(state['blocks'])} movement blocks for {self.n_moves} movements")
+        self.sizes = np.array(state["sizes"], np.int64)
+        self.u_sum, self.u_count = float(state["u_sum"]), int(state["u_count"])
+        for block, b in zip(self.blocks, state["blocks"]):
+            block.set_state(b)
+
     @property
     def total(self) -> int:
         """:return: completed eSMCs summed over history lengths."""

@@ -1,4 +1,13 @@
-"""Save and load: plain data only, a zip of ``meta.json`` and ``arrays.npz`` (loaded with allow_pickle=False)."""
+"""Save and load the plain data of :meth:`esmc_agent.ESMCAgent.state`: a zip of ``meta.json`` and ``arrays.npz``.
+
+This module only serialises; it knows no agent. ``meta.json`` holds the format, the library versions and
+the state with each numpy array replaced by ``{"__array__": name}``; ``arrays.npz`` holds the arrays by
+those names (loaded with ``allow_pickle=False``, so a file can hold no code).
+
+Format versions (``meta["format_version"]``): 2 is the state tree above; 1 (esmc_agent up to commit
+ec7f837) had a fixed layout of its own and no utility, and is converted on load to the state of version 2
+with the utility ``"reward"`` (the default then).
+"""
 
 from __future__ import annotations
 
@@ -6,49 +15,35 @@ import io
 import json
 import platform
 import zipfile
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from .config import ESMCConfig
-
-if TYPE_CHECKING:
-    from .agent import ESMCAgent
+from ._version import __version__
 
 FORMAT = "esmc_agent"
-FORMAT_VERSION = 1
+#: the version written; :data:`READABLE` are the versions read
+FORMAT_VERSION = 2
+READABLE = (1, 2)
+_ARRAY = "__array__"
 
 
-def save(agent: ESMCAgent, path: str) -> None:
-    """:param agent: the agent. :param path: the zip file to write."""
-    from . import __version__
+def save(state: dict[str, Any], path: str) -> None:
+    """Write a state (plain data: dicts with string keys, lists, numbers, strings, None, numpy arrays).
 
-    if agent._decision is not None:
-        raise RuntimeError("save() between act() and observe(): observe the step first")
-    obs_space = agent.observation_space
-    arrays: dict[str, np.ndarray] = {"obs_low": np.asarray(obs_space.low), "obs_high": np.asarray(obs_space.high),
-                                     "memory/sizes": agent.memory.sizes}
-    arrays.update({f"scaler/{k}": v for k, v in agent._scaler.state().items()})
-    for m, block in enumerate(agent.memory.blocks):
-        arrays.update({f"block{m}/{k}": v for k, v in block.state().items()})
-    arrays.update({f"corr/{k}": v for k, v in agent._windows.state().items()})
-    log_arrays, log_info = agent.log.state()
-    arrays.update(log_arrays)
+    :param state: the state, with ``"version"`` equal to :data:`FORMAT_VERSION`.
+    :param path: the zip file to write.
+    :raises TypeError: for anything else in the state (an object, an object array).
+    """
+    if state.get("version") != FORMAT_VERSION:
+        raise ValueError(f"a state of version {state.get('version')!r}; this esmc_agent writes version {FORMAT_VERSION}")
+    arrays: dict[str, np.ndarray] = {}
     meta = {
         "format": FORMAT, "format_version": FORMAT_VERSION,
         "versions": {"esmc_agent": __version__, "numpy": np.__version__, "gymnasium": gym.__version__,
                      "python": platform.python_version()},
-        "config": agent.config.to_dict(),
-        "spaces": {"obs_shape": list(obs_space.shape), "obs_dtype": str(obs_space.dtype),
-                   "n_moves": agent.n_moves, "action_start": agent._start},
-        "channel_names": list(agent.channel_names), "action_names": list(agent.action_names),
-        "num_timesteps": agent.num_timesteps, "env_seeded": agent._env_seeded,
-        "memory": {"u_sum": agent.memory.u_sum, "u_count": agent.memory.u_count},
-        "rng": agent._rng.bit_generator.state, "eval_rng": agent._eval_rng.bit_generator.state,
-        "context": agent._ctx.state(), "eval_contexts": [c.state() for c in agent._eval.contexts],
-        "log_info": log_info,
+        "state": _encode(state, "", arrays),
     }
     buf = io.BytesIO()
     np.savez(buf, **arrays)
@@ -57,48 +52,86 @@ def save(agent: ESMCAgent, path: str) -> None:
         z.writestr("arrays.npz", buf.getvalue())
 
 
-def load(cls: type[ESMCAgent], path: str, env: gym.Env | None, utility_fn: Any) -> ESMCAgent:
-    """:param cls: the agent class. :param path: the file. :param env: env or None. :param utility_fn: or None.
-    :return: the agent."""
-    from .agent import _names
-    from .context import Context
+def load(path: str) -> dict[str, Any]:
+    """Read a file written by :func:`save` (or by format version 1).
 
+    :param path: the file.
+    :return: the state (version :data:`FORMAT_VERSION`).
+    :raises ValueError: if it is not an esmc_agent save of a readable format version.
+    """
     with zipfile.ZipFile(path) as z:
         meta = json.loads(z.read("meta.json"))
-        if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path} is not an esmc_agent save of format version {FORMAT_VERSION} "
-                             f"(found {meta.get('format')!r} version {meta.get('format_version')!r})")
+        version = meta.get("format_version")
+        if meta.get("format") != FORMAT or version not in READABLE:
+            raise ValueError(f"{path} is not an esmc_agent save of a format version this esmc_agent reads "
+                             f"({', '.join(map(str, READABLE))}; found {meta.get('format')!r} format version "
+                             f"{version!r}, written by esmc_agent {meta.get('versions', {}).get('esmc_agent')!r})")
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
+    if version == 1:
+        return _from_v1(meta, arrays)
+    return _decode(meta["state"], arrays)
+
+
+def _encode(obj: Any, name: str, arrays: dict[str, np.ndarray]) -> Any:
+    """JSON-able data for ``obj``, its arrays moved to ``arrays`` (named by their path in the state)."""
+    if isinstance(obj, np.ndarray):
+        if obj.dtype == object:
+            raise TypeError(f"state[{name!r}] is an object array; a state holds plain data only")
+        key = name or "root"
+        while key in arrays:
+            key += "_"
+        arrays[key] = obj
+        return {_ARRAY: key}
+    if isinstance(obj, dict):
+        for k in obj:
+            if not isinstance(k, str) or k == _ARRAY:
+                raise TypeError(f"state[{name!r}] has the key {k!r}; keys are strings other than {_ARRAY!r}")
+        return {k: _encode(v, f"{name}/{k}" if name else k, arrays) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_encode(v, f"{name}/{i}", arrays) for i, v in enumerate(obj)]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if obj is None or isinstance(obj, (str, bool, int, float)):
+        return obj
+    raise TypeError(f"state[{name!r}] is a {type(obj).__name__}; a state holds plain data only "
+                    "(dicts, lists, numbers, strings, None, numpy arrays)")
+
+
+def _decode(obj: Any, arrays: dict[str, np.ndarray]) -> Any:
+    if isinstance(obj, dict):
+        if set(obj) == {_ARRAY}:
+            return arrays[obj[_ARRAY]]
+        return {k: _decode(v, arrays) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_decode(v, arrays) for v in obj]
+    return obj
+
+
+def _from_v1(meta: dict, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The state (version 2) of a file of format version 1: the same data under other names, and the
+    utility ``"reward"`` (version 1 did not record a ``utility_fn``)."""
     sp = meta["spaces"]
-    obs_space = spaces.Box(arrays["obs_low"], arrays["obs_high"], tuple(sp["obs_shape"]), np.dtype(sp["obs_dtype"]))
-    action_space = spaces.Discrete(sp["n_moves"], start=sp["action_start"])
-    if env is not None:
-        eo, ea = env.observation_space, env.action_space
-        if not (isinstance(eo, spaces.Box) and eo.shape == obs_space.shape and np.array_equal(eo.low, obs_space.low)
-                and np.array_equal(eo.high, obs_space.high)):
-            raise ValueError(f"env's observation space {eo!r} differs from the saved {obs_space!r}")
-        if ea != action_space:
-            raise ValueError(f"env's action space {ea!r} differs from the saved {action_space!r}")
-    agent = cls.__new__(cls)
-    agent._setup(ESMCConfig(**meta["config"]), obs_space, action_space, meta["channel_names"], meta["action_names"])
-    agent.env, agent.utility_fn = env, utility_fn
-    if env is not None and _names(env, "channel_names") not in (None, tuple(meta["channel_names"])):
-        raise ValueError("env's channel_names differ from the saved ones")
-    agent._scaler.set_state({"low": arrays["scaler/low"], "high": arrays["scaler/high"]})
-    agent.memory.sizes = arrays["memory/sizes"].astype(np.int64)
-    agent.memory.u_sum, agent.memory.u_count = meta["memory"]["u_sum"], meta["memory"]["u_count"]
-    for m, block in enumerate(agent.memory.blocks):
-        block.set_state({k: arrays[f"block{m}/{k}"] for k in block.FIELDS})
-    agent._windows.set_state({k[5:]: v for k, v in arrays.items() if k.startswith("corr/")})
-    agent.log.set_state(arrays, meta["log_info"])
-    agent.num_timesteps, agent._env_seeded = meta["num_timesteps"], meta["env_seeded"]
-    agent._rng.bit_generator.state = meta["rng"]
-    agent._eval_rng.bit_generator.state = meta["eval_rng"]
-    agent._ctx.set_state(meta["context"])
-    agent._eval.contexts = []
-    for state in meta["eval_contexts"]:
-        ctx = Context(agent.memory.S, agent.config.history, agent.n_moves)
-        ctx.set_state(state)
-        agent._eval.contexts.append(ctx)
-    return agent
+    n_moves = sp["n_moves"]
+    return {
+        "version": 2,
+        "config": meta["config"],
+        "utility": {"mode": "reward", "name": "reward", "low": None, "high": None, "warned": False},
+        "spaces": {"obs_low": arrays["obs_low"], "obs_high": arrays["obs_high"], "obs_shape": sp["obs_shape"],
+                   "obs_dtype": sp["obs_dtype"], "n_moves": n_moves, "action_start": sp["action_start"]},
+        "channel_names": meta["channel_names"], "action_names": meta["action_names"],
+        "num_timesteps": meta["num_timesteps"], "env_seeded": meta["env_seeded"],
+        "scaler": {"low": arrays["scaler/low"], "high": arrays["scaler/high"]},
+        "memory": {"sizes": arrays["memory/sizes"], "u_sum": meta["memory"]["u_sum"],
+                   "u_count": meta["memory"]["u_count"],
+                   "blocks": [_prefixed(arrays, f"block{m}/") for m in range(n_moves)]},
+        "windows": _prefixed(arrays, "corr/"),
+        "log": {"columns": _prefixed(arrays, "log/"), "obs": arrays["log_obs"], "info_names": meta["log_info"],
+                "info": [arrays[f"log_info/{i}"] for i in range(len(meta["log_info"]))]},
+        "rng": meta["rng"], "eval_rng": meta["eval_rng"],
+        "context": meta["context"], "eval_contexts": meta["eval_contexts"],
+    }
+
+
+def _prefixed(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
+    return {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}

@@ -2,6 +2,7 @@
 
 import json
 import zipfile
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -49,7 +50,8 @@ def test_save_load_mid_run_continues_bit_identically(tmp_path, metric):
     agent.save(str(path))
     with zipfile.ZipFile(path) as z:
         meta = json.loads(z.read("meta.json"))
-    assert meta["format_version"] == 1 and "numpy" in meta["versions"] and meta["config"]["metric"] == metric
+    assert meta["format_version"] == 2 and "numpy" in meta["versions"]
+    assert meta["state"]["config"]["metric"] == metric and meta["state"]["utility"]["mode"] == "reward"
 
     # the same env state for the loaded agent: replay the first part
     env2 = CartPoleUtility()
@@ -88,8 +90,106 @@ def test_load_checks_the_env_and_the_format(tmp_path):
     bad = tmp_path / "bad.zip"
     with zipfile.ZipFile(bad, "w") as z:
         z.writestr("meta.json", json.dumps({"format": "esmc_agent", "format_version": 99}))
-    with pytest.raises(ValueError, match="format version"):
+    with pytest.raises(ValueError, match=r"format version this esmc_agent reads \(1, 2; found 'esmc_agent' format "
+                                         r"version 99"):
         ESMCAgent.load(str(bad))
+    state = agent.state()
+    state["version"] = 3
+    with pytest.raises(ValueError, match="a state of version 3; this esmc_agent reads version 2"):
+        ESMCAgent.from_state(state)
+
+
+DATA = Path(__file__).parent / "data"
+
+
+def test_a_file_of_format_version_1_loads_and_continues_as_the_code_that_saved_it():
+    """``tests/data/agent_v1.zip`` was saved by the code of commit ec7f837 (format version 1, before
+    ``utility``; ``tests/data/make_v1_save.py``), with what that code did in the 300 steps after the save.
+    Loaded now, the agent continues with the same actions, utilities, matches and distances."""
+    with zipfile.ZipFile(DATA / "agent_v1.zip") as z:
+        assert json.loads(z.read("meta.json"))["format_version"] == 1
+    saved = ESMCAgent.load(str(DATA / "agent_v1.zip"))
+    assert saved.utility == "reward" and saved.num_timesteps == 400 and len(saved._eval.contexts) == 1
+    # the env as it was at the save: replay the logged actions from the same reset
+    env = CartPoleUtility()
+    obs, _ = env.reset(seed=1)
+    log = saved.log.as_arrays()
+    for a, term, trunc in zip(log["action"], log["terminated"], log["truncated"]):
+        obs, _, t1, t2, _ = env.step(int(a))
+        assert (t1, t2) == (term, trunc)
+        if t1 or t2:
+            obs, _ = env.reset()
+    agent = ESMCAgent.load(str(DATA / "agent_v1.zip"), env=env)
+    steps(agent, env, obs, 300)
+    expected = np.load(DATA / "agent_v1_continuation.npz")
+    got = agent.log.as_arrays()
+    for key in ("action", "utility", "n_similar", "max_distance"):
+        np.testing.assert_array_equal(got[key][400:], expected[key], err_msg=key)
+    # saved again (format version 2) and loaded, it is the same agent
+    path = DATA.parent / "_v2_roundtrip.zip"
+    try:
+        agent.save(str(path))
+        assert_same_state(agent, ESMCAgent.load(str(path)))
+    finally:
+        path.unlink(missing_ok=True)
+
+
+def test_state_is_plain_data_and_rebuilds_the_agent():
+    env = CartPoleUtility()
+    agent = ESMCAgent(env, seed=3, utility="scaled")
+    obs, _ = env.reset(seed=0)
+    steps(agent, env, obs, 120)
+    agent.predict(obs)
+
+    def plain(x, where="state"):
+        if isinstance(x, dict):
+            for k, v in x.items():
+                assert isinstance(k, str), where
+                plain(v, f"{where}[{k!r}]")
+        elif isinstance(x, list):
+            for i, v in enumerate(x):
+                plain(v, f"{where}[{i}]")
+        else:
+            assert x is None or isinstance(x, (str, bool, int, float, tuple, np.ndarray)), (where, type(x))
+            assert not isinstance(x, np.ndarray) or x.dtype != object, where
+
+    state = agent.state()
+    plain(state)
+    assert state["utility"]["mode"] == "scaled" and state["version"] == 2
+    twin = ESMCAgent.from_state(state, env=env)
+    assert_same_state(agent, twin)
+    assert twin.utility == "scaled" and twin._utility.state() == agent._utility.state()
+    # the state is a copy: changing the agent leaves it as it was
+    before = state["memory"]["blocks"][0]["X"].copy()
+    agent.reset_context()
+    steps(agent, env, env.reset(seed=5)[0], 50)
+    np.testing.assert_array_equal(state["memory"]["blocks"][0]["X"], before)
+
+
+def test_persistence_and_log_import_no_agent_or_planner():
+    """persistence only serialises (no import of the agent, no private attribute of it); log.py takes the
+    branch names from config, not from acting (and through it the planner)."""
+    import ast
+
+    root = Path(__file__).parent.parent / "esmc_agent"
+
+    def imported(name):
+        tree = ast.parse((root / name).read_text())
+        mods = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                mods.add((node.module or "") if node.level == 0 else "." * node.level + (node.module or ""))
+            elif isinstance(node, ast.Import):
+                mods.update(a.name for a in node.names)
+        return mods, tree
+
+    mods, tree = imported("persistence.py")
+    assert not mods & {".agent", "esmc_agent.agent", ".", "esmc_agent"}, mods
+    private = [n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr.startswith("_")
+               and not n.attr.startswith("__")]
+    assert private == [], private
+    mods, _ = imported("log.py")
+    assert not mods & {".acting", ".planning", ".agent"}, mods
 
 
 def test_reset_keeps_memory_and_clears_context():

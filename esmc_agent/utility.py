@@ -1,0 +1,138 @@
+"""The utility u(t) of a step, made from the env's outcome: the contract of ``ESMCAgent(env, utility=...)``.
+
+The paper's rules assume a utility in [-U, 0] with 0 best: the plan is executed with
+p = clip(value / T + 1, 0, 1) and the momentum heuristic continues with p = clip(1 + u, 0, 1). Three
+ways to get one:
+
+- ``"reward"`` (default, the paper): u = the reward. Meant for envs whose reward is already such a
+  utility (RobotinoBox-v0). A reward above 0 makes both probabilities 1 (the agent never explores);
+  the first one warns (once per agent), suggesting ``"scaled"``.
+- ``"scaled"``: rewards mapped to [-1, 0] by their running range. With ``low``, ``high`` the smallest and
+  largest reward of the non-terminated steps seen so far (this one included),
+  u = (reward - high) / (high - low): the best reward seen is 0, the worst -1. A terminated step gets
+  the worst utility, u = -1, whatever its reward, and its reward does not enter the range (a fall is
+  the worst outcome, not a reward to scale; truncation, a time limit, is no outcome and scales as
+  usual). Until the range is known (no non-terminated step yet, or all their rewards equal, as
+  CartPole's +1 every step) a reward is the best seen: u = 0 (the limit of the formula at
+  reward = high). The range only widens, so the same reward can map lower later: the stored u(t) are
+  those of their time.
+- a callable ``f(reward, terminated, truncated, info) -> float``: any utility of the step (code is not
+  saved with the agent: pass it again to :meth:`~esmc_agent.ESMCAgent.load`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from typing import Any, Union
+
+#: the utilities named by a string
+UTILITIES = ("reward", "scaled")
+
+UtilityFn = Callable[[float, bool, bool, dict], float]
+UtilitySpec = Union[str, UtilityFn]
+
+_ALLOWED = "'reward' (the reward is the utility, the paper's rule), 'scaled' (rewards mapped to [-1, 0] by " \
+           "their running range, a terminated step -1) or a callable f(reward, terminated, truncated, info) -> float"
+
+
+class Utility:
+    """The utility of each step, and the state it keeps (the running range of ``"scaled"``, the warning).
+
+    :param utility: ``"reward"``, ``"scaled"`` or a callable ``f(reward, terminated, truncated, info)``.
+    :raises ValueError: for another string. :raises TypeError: for anything else that is not callable.
+    """
+
+    def __init__(self, utility: UtilitySpec = "reward") -> None:
+        if isinstance(utility, str):
+            if utility not in UTILITIES:
+                raise ValueError(f"utility={utility!r} is unknown; allowed: {_ALLOWED}")
+            self.mode, self.fn = utility, None
+        elif callable(utility):
+            self.mode, self.fn = "callable", utility
+        else:
+            raise TypeError(f"utility must be a string or a callable, got {type(utility).__name__} {utility!r}; "
+                            f"allowed: {_ALLOWED}")
+        #: smallest and largest reward of the non-terminated steps seen (``"scaled"``); inf / -inf before
+        self.low, self.high = math.inf, -math.inf
+        #: whether the warning about a utility above 0 has been given (once per agent)
+        self.warned = False
+
+    @property
+    def name(self) -> str:
+        """:return: the mode, or the callable's name (for messages)."""
+        if self.fn is None:
+            return self.mode
+        return getattr(self.fn, "__qualname__", None) or repr(self.fn)
+
+    def __call__(self, reward: float, terminated: bool, truncated: bool, info: dict) -> float:
+        """:return: u(t) of the step with this outcome (a finite float).
+        :raises ValueError: if the reward (for the named modes) or the utility is not a finite number."""
+        if self.mode == "reward":
+            u = float(reward)
+        elif self.mode == "scaled":
+            u = self._scaled(float(reward), bool(terminated))
+        else:
+            u = float(self.fn(reward, terminated, truncated, info))  # type: ignore[misc]
+        if not math.isfinite(u):
+            raise ValueError(f"the utility must be a finite number, got {u!r} (reward {reward!r}, utility={self.name})")
+        if u > 0.0 and not self.warned:
+            self.warned = True
+            self._warn(u, reward)
+        return u
+
+    def _scaled(self, r: float, terminated: bool) -> float:
+        if not math.isfinite(r):
+            raise ValueError(f"the utility must be a finite number: utility='scaled' got the reward {r!r}")
+        if terminated:
+            return -1.0
+        if r < self.low:
+            self.low = r
+        if r > self.high:
+            self.high = r
+        span = self.high - self.low
+        return (r - self.high) / span if span > 0.0 else 0.0
+
+    def _warn(self, u: float, reward: Any) -> None:
+        if self.mode == "reward":
+            what = f"the reward {reward!r} is above 0 and utility='reward' uses it as the utility"
+            hint = "use utility='scaled' (rewards mapped to [-1, 0] by their running range, a terminated step -1)"
+        else:
+            what = f"the utility function {self.name} returned {u!r}, above 0"
+            hint = "return utilities <= 0, or use utility='scaled'"
+        warnings.warn(f"{what}; the paper's rules assume a utility in [-U, 0] with 0 best (the plan is executed "
+                      "with p = clip(value / T + 1, 0, 1), the momentum heuristic continues with "
+                      "p = clip(1 + u, 0, 1)): above 0 both are 1 and the agent never explores. "
+                      f"{hint}. (This warning is given once per agent.)", UserWarning, stacklevel=4)
+
+    def state(self) -> dict:
+        """:return: the mode and state as JSON-able data (a callable is saved by its name only)."""
+        return {"mode": self.mode, "name": self.name, "low": _num(self.low), "high": _num(self.high),
+                "warned": self.warned}
+
+    def set_state(self, state: dict) -> None:
+        """Restore the running range and the warning flag saved by :meth:`state` (the mode is the constructor's).
+
+        :param state: data saved by :meth:`state`.
+        """
+        self.low = math.inf if state["low"] is None else float(state["low"])
+        self.high = -math.inf if state["high"] is None else float(state["high"])
+        self.warned = bool(state["warned"])
+
+
+def _num(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def from_utility_fn(utility_fn: Callable[[float, dict], float]) -> UtilityFn:
+    """Wrap the deprecated ``utility_fn(reward, info)`` as a utility ``f(reward, terminated, truncated, info)``.
+
+    :param utility_fn: the old function. :return: the new one (same name, for messages).
+    """
+
+    def f(reward: float, terminated: bool, truncated: bool, info: dict) -> float:
+        return utility_fn(reward, info)
+
+    f.__qualname__ = getattr(utility_fn, "__qualname__", "utility_fn")
+    return f

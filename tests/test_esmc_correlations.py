@@ -99,3 +99,56 @@ def test_sequences_by_name_most_recent_first():
         agent.correlations(["up"])
     with pytest.raises(ValueError, match="1 to 4 movements"):
         agent.correlations([0] * 5)
+
+
+class LagEnv(gym.Env):
+    """Two movements, two random channels; the utility depends on the movement sequence and on a lag:
+    after (m(t), m(t-1)) = (0, 1) it is -o_0(t-1) (channel 0, one step back), after any other pair
+    -o_1(t) (channel 1, now), plus a little noise. So r_(0,1) is about -1 at [tau=1, s=0] and 0 elsewhere,
+    and r_(1,0) about -1 at [tau=0, s=1]: reading the sequence oldest-first, or the lags in reverse,
+    gives the other's numbers."""
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, (2,), np.float32)
+        self.action_space = spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.o, self.m = np.zeros(2, np.float32), -1
+        return self.o, {}
+
+    def step(self, action):
+        o = self.np_random.random(2).astype(np.float32)
+        noise = 0.05 * self.np_random.random()
+        u = -float(self.o[0]) if (int(action), self.m) == (0, 1) else -float(o[1])
+        self.o, self.m = o, int(action)
+        return o, u - noise, False, False, {}
+
+
+def brute_force_r(log, pi, W=100):
+    """r_pi[tau, s] from the log by the definition: the last W steps t whose movements m(t), ..., m(t-h)
+    are pi (one episode here), Pearson correlation of o_s(t - tau) with u(t)."""
+    a, o, u = log["action"], log["obs"].astype(np.float64), log["utility"]
+    h = len(pi) - 1
+    t = np.array([t for t in range(h, len(a)) if all(a[t - i] == pi[i] for i in range(h + 1))])[-W:]
+    return np.array([[np.corrcoef(o[t - tau, s], u[t])[0, 1] for s in range(o.shape[1])] for tau in range(h + 1)])
+
+
+def test_correlations_are_ordered_by_lag_and_most_recent_movement_first():
+    env = LagEnv()
+    # exact matching on continuous input never matches: every step is the momentum heuristic, so both
+    # orders of the two movements occur often
+    agent = ESMCAgent(env, metric="exact", seed=0).learn(1500)
+    log = agent.log.as_arrays()
+    r01, r10 = agent.correlations([0, 1]), agent.correlations([1, 0])
+    np.testing.assert_allclose(r01, brute_force_r(log, (0, 1)), atol=1e-9)
+    np.testing.assert_allclose(r10, brute_force_r(log, (1, 0)), atol=1e-9)
+    # the numbers the definition gives (so the comparison above is not between near-equal arrays)
+    assert r01[1, 0] < -0.9 and abs(r01[0]).max() < 0.35 and abs(r01[1, 1]) < 0.35
+    assert r10[0, 1] < -0.9 and abs(r10[1]).max() < 0.35 and abs(r10[0, 0]) < 0.35
+    # a sequence of 3: (0, 1, x) keeps the lag-1 channel-0 relation at tau = 1, nothing at tau = 2
+    r = agent.correlations([0, 1, 1])
+    np.testing.assert_allclose(r, brute_force_r(log, (0, 1, 1)), atol=1e-9)
+    assert r.shape == (3, 2) and r[1, 0] < -0.9 and abs(r[2]).max() < 0.35
+    # by name too (names here are the env actions as strings)
+    np.testing.assert_array_equal(agent.correlations(["0", "1"]), r01)

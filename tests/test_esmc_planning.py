@@ -211,3 +211,62 @@ def test_momentum_heuristic_draws():
     # a plan left over and no predictions: the next movement of the plan
     d = decide(None, [3, 1], 0, -1.0, 2, 4, rng, False)
     assert (d.move, d.branch, d.plan) == (3, 2, [1])
+
+
+def _prediction(first, second, values):
+    from esmc_agent.planning import Prediction
+
+    return Prediction(np.array(first), np.array(second), np.array(values, float), {}, 1, 0.0, np.zeros(1))
+
+
+@pytest.mark.parametrize("u", [-0.3, -0.8, 0.0, -1.5])
+def test_the_momentum_rule_continues_with_p_one_plus_u_else_uniform(u):
+    """The momentum heuristic directly: continue m(t) with p = clip(1 + u(t), 0, 1), else a uniformly
+    random movement (which may be m(t) again). With 4 movements the previous one comes back with
+    p + (1 - p) / 4 and each other with (1 - p) / 4; the branch says which draw chose it."""
+    from esmc_agent.acting import momentum
+
+    rng = np.random.default_rng(1)
+    n, previous = 6000, 2
+    p = min(max(1 + u, 0.0), 1.0)
+    out = [momentum(previous, u, 4, rng, False) for _ in range(n)]
+    moves = np.array([m for m, _ in out])
+    branch = np.array([b for _, b in out])
+    assert within_binomial(int((branch == MOMENTUM).sum()), np.full(n, p))
+    assert (moves[branch == MOMENTUM] == previous).all()
+    for m in range(4):
+        want = p + (1 - p) / 4 if m == previous else (1 - p) / 4
+        assert within_binomial(int((moves == m).sum()), np.full(n, want))
+    # no previous movement: uniformly random, whatever u
+    firsts = np.array([momentum(None, u, 4, rng, False)[0] for _ in range(2000)])
+    for m in range(4):
+        assert within_binomial(int((firsts == m).sum()), np.full(2000, 0.25))
+
+
+@pytest.mark.parametrize("how", ["momentum", "random", "other"])
+def test_exploration_after_the_draw_rejects_the_plan(how):
+    """Predictions exist: the best plan (first movement 1, value -1) is executed with
+    p = clip(-1 / 2 + 1, 0, 1) = 0.5; a rejection is an exploration step whose movement comes from
+    - "momentum": the momentum heuristic with u(t) = -0.25: m(t) = 3 with 0.75 + 0.25 / 4, others 0.25 / 4;
+    - "random": uniform over the 4 movements;
+    - "other": uniform over the 3 movements other than the rejected plan's first (1)."""
+    from esmc_agent.acting import EXPLORATION, PLAN
+
+    rng = np.random.default_rng(2)
+    pred = _prediction([1, 0], [0, 2], [-1.0, -1.5])
+    n, previous, u = 8000, 3, -0.25
+    out = [decide(pred, [], previous, u, 2, 4, rng, False, how) for _ in range(n)]
+    branch = np.array([d.branch for d in out])
+    assert within_binomial(int((branch == PLAN).sum()), np.full(n, 0.5))
+    assert all((d.move, d.plan, d.value, d.p) == (1, [0], -1.0, 0.5) for d in out if d.branch == PLAN)
+    explored = np.array([d.move for d in out if d.branch == EXPLORATION])
+    assert explored.size + (branch == PLAN).sum() == n and all(d.plan == [] for d in out if d.branch == EXPLORATION)
+    k = explored.size
+    want = {"momentum": [0.0625, 0.0625, 0.0625, 0.8125], "random": [0.25] * 4, "other": [1 / 3, 0, 1 / 3, 1 / 3]}[how]
+    for m in range(4):
+        assert within_binomial(int((explored == m).sum()), np.full(k, want[m]))
+    # deterministic: the best plan always; a tie between best plans is drawn at random
+    assert all(decide(pred, [], previous, u, 2, 4, rng, True, how).branch == PLAN for _ in range(50))
+    tie = _prediction([0, 1, 2], [1, 1, 1], [-0.5, -0.5, -2.0])
+    firsts = np.array([decide(tie, [], None, u, 2, 4, rng, True, how).move for _ in range(2000)])
+    assert set(firsts) == {0, 1} and within_binomial(int((firsts == 0).sum()), np.full(2000, 0.5))

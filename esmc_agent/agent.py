@@ -82,7 +82,7 @@ class ESMCAgent:
     :param utility: the utility u(t) of a step (:mod:`esmc_agent.utility`). ``"reward"`` (default, the paper):
         the reward, which the paper's rules assume is in [-U, 0] with 0 best (a reward above 0 warns, once);
         ``"scaled"``: the reward mapped to [-1, 0] by the running range of the rewards seen, a terminated
-        step -1 (the worst), 0 until the range is known; or a callable
+        step -1 (the worst), -0.5 until the range is known; or a callable
         ``f(reward, terminated, truncated, info) -> float`` (code is not saved: pass it again to :meth:`load`).
     :param utility_fn: deprecated: ``utility_fn(reward, info)``, now ``utility=lambda r, term, trunc, info: ...``
         (still accepted, with a ``DeprecationWarning``).

@@ -13,9 +13,11 @@ ways to get one:
   the worst utility, u = -1, whatever its reward, and its reward does not enter the range (a fall is
   the worst outcome, not a reward to scale; truncation, a time limit, is no outcome and scales as
   usual). Until the range is known (no non-terminated step yet, or all their rewards equal, as
-  CartPole's +1 every step) a reward is the best seen: u = 0 (the limit of the formula at
-  reward = high). The range only widens, so the same reward can map lower later: the stored u(t) are
-  those of their time.
+  CartPole's +1 every step) a reward's place in it is unknown and u = -0.5, the middle of [-1, 0].
+  (Not 0: with u = 0 both probabilities are 1, and on CartPole the agent never explores and falls in
+  9 steps; with -0.5 it explores as the paper's rules do for a middling utility. Measured in
+  ``benchmarks/gym_recipes.py``.) The range only widens, so the same reward can map lower later: the
+  stored u(t) are those of their time.
 - a callable ``f(reward, terminated, truncated, info) -> float``: any utility of the step (code is not
   saved with the agent: pass it again to :meth:`~esmc_agent.ESMCAgent.load`).
 """
@@ -29,6 +31,8 @@ from typing import Any, Union
 
 #: the utilities named by a string
 UTILITIES = ("reward", "scaled")
+#: the utility ``"scaled"`` gives a non-terminated step while the range of rewards is not known
+UNKNOWN = -0.5
 
 UtilityFn = Callable[[float, bool, bool, dict], float]
 UtilitySpec = Union[str, UtilityFn]
@@ -92,7 +96,7 @@ class Utility:
         if r > self.high:
             self.high = r
         span = self.high - self.low
-        return (r - self.high) / span if span > 0.0 else 0.0
+        return (r - self.high) / span if span > 0.0 else UNKNOWN
 
     def _warn(self, u: float, reward: Any) -> None:
         if self.mode == "reward":

@@ -45,8 +45,8 @@ def run(agent, env, n):
 #: (reward, terminated, truncated) and the utility "scaled" gives, worked by hand: the range is that of the
 #: rewards of the non-terminated steps seen so far (this one included), u = (r - high) / (high - low)
 SCALED = [
-    ((1.0, False, False), 0.0),  # range [1, 1]: not known yet, u = 0
-    ((1.0, False, False), 0.0),  # still [1, 1]
+    ((1.0, False, False), -0.5),  # range [1, 1]: not known yet, u = -0.5 (the middle of [-1, 0])
+    ((1.0, False, False), -0.5),  # still [1, 1]
     ((3.0, False, False), 0.0),  # [1, 3]: the best seen
     ((2.0, False, False), -0.5),  # (2 - 3) / 2
     ((1.0, False, False), -1.0),  # the worst seen
@@ -69,7 +69,7 @@ def test_scaled_maps_rewards_to_minus_one_zero_by_hand():
     # a first step that is terminated: -1, and the range is still unknown
     u = Utility("scaled")
     assert u(0.5, True, False, {}) == -1.0 and (u.low, u.high) == (np.inf, -np.inf)
-    assert u(0.5, False, False, {}) == 0.0
+    assert u(0.5, False, False, {}) == -0.5
 
 
 def test_scaled_in_the_agent_logs_the_hand_worked_utilities():

@@ -140,14 +140,16 @@ def summary(rows: list[dict], a: Args) -> str:
             if not rs:
                 continue
             late, frozen = np.array([r["late_length"] for r in rs]), np.array([r["frozen_length"] for r in rs])
-            cell = lambda x: "-" if np.isnan(x).all() else f"{np.nanmean(x):.1f} ({np.nanmin(x):.1f}-{np.nanmax(x):.1f})"  # noqa: E731
+            def cell(x: np.ndarray) -> str:
+                return "-" if np.isnan(x).all() else f"{np.nanmean(x):.1f} ({np.nanmin(x):.1f}-{np.nanmax(x):.1f})"
             lines.append(f"| {env_id} | {ENVS.get(env_id, (0, '?'))[1]} | {policy} | {len(rs)} | {cell(late)} | "
                          f"{cell(frozen)} | {sum(r['reached'] for r in rs)} of {sum(r['episodes'] for r in rs)} |")
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     d = Args()
     p.add_argument("--envs", nargs="+", default=d.envs)
     for name in ("steps", "eval_episodes", "oracle", "oracle_steps", "seeds"):
@@ -173,7 +175,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
                   + f" ({time.time() - t0:.0f} s)", flush=True)
     out = Path(a.out)
     cols = list(rows[0])
-    write_text(out / "runs.csv", ",".join(cols) + "\n" + "".join(",".join(str(r[c]) for c in cols) + "\n" for r in rows))
+    lines = [",".join(cols)] + [",".join(str(r[c]) for c in cols) for r in rows]
+    write_text(out / "runs.csv", "\n".join(lines) + "\n")
     table = summary(rows, a)
     write_text(out / "summary.md", table)
     write_json(out / "versions.json", {"args": asdict(a), "versions": library_versions()})

@@ -64,6 +64,9 @@ class ESMCAgent:
       similar eSMCs of the longest history length, or the mean utility in memory without any;
     - ``horizon`` is 1 or 2 (larger raises: not implemented);
     - ``deterministic=True`` takes the mode: the best plan always, else the previous movement.
+    - ``utility="scaled"`` (spec: running range to [-1, 0], a terminated step the worst): the range is that
+      of the non-terminated steps' rewards, and a reward whose place in it is unknown (no range yet, or all
+      rewards equal) gets -0.5, the middle (with 0 the agent never explores on CartPole; see the README).
 
     Per step, ``log`` records the action, reward, utility, branch (:data:`~esmc_agent.BRANCHES`), the
     number of similar eSMCs summed over h and their largest distance, the best plan's value and execution

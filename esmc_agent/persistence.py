@@ -37,7 +37,8 @@ def save(state: dict[str, Any], path: str) -> None:
     :raises TypeError: for anything else in the state (an object, an object array).
     """
     if state.get("version") != FORMAT_VERSION:
-        raise ValueError(f"a state of version {state.get('version')!r}; this esmc_agent writes version {FORMAT_VERSION}")
+        raise ValueError(f"a state of version {state.get('version')!r}; "
+                         f"this esmc_agent writes version {FORMAT_VERSION}")
     arrays: dict[str, np.ndarray] = {}
     meta = {
         "format": FORMAT, "format_version": FORMAT_VERSION,

@@ -102,7 +102,7 @@ def test_load_checks_the_env_and_the_format(tmp_path):
 DATA = Path(__file__).parent / "data"
 
 
-def test_a_file_of_format_version_1_loads_and_continues_as_the_code_that_saved_it():
+def test_a_file_of_format_version_1_loads_and_continues_as_the_code_that_saved_it(tmp_path):
     """``tests/data/agent_v1.zip`` was saved by the code of commit ec7f837 (format version 1, before
     ``utility``; ``tests/data/make_v1_save.py``), with what that code did in the 300 steps after the save.
     Loaded now, the agent continues with the same actions, utilities, matches and distances."""
@@ -126,12 +126,9 @@ def test_a_file_of_format_version_1_loads_and_continues_as_the_code_that_saved_i
     for key in ("action", "utility", "n_similar", "max_distance"):
         np.testing.assert_array_equal(got[key][400:], expected[key], err_msg=key)
     # saved again (format version 2) and loaded, it is the same agent
-    path = DATA.parent / "_v2_roundtrip.zip"
-    try:
-        agent.save(str(path))
-        assert_same_state(agent, ESMCAgent.load(str(path)))
-    finally:
-        path.unlink(missing_ok=True)
+    path = str(tmp_path / "v2.zip")
+    agent.save(path)
+    assert_same_state(agent, ESMCAgent.load(path))
 
 
 def test_state_is_plain_data_and_rebuilds_the_agent():

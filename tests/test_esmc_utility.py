@@ -139,7 +139,8 @@ def test_the_warning_names_a_named_callable():
 def test_bad_utilities_say_what_is_allowed():
     env = CorridorEnv()
     assert UTILITIES == ("reward", "scaled")
-    with pytest.raises(ValueError, match=r"utility='reward_scaled' is unknown; allowed: 'reward' .*'scaled' .*callable"):
+    with pytest.raises(ValueError,
+                       match=r"utility='reward_scaled' is unknown; allowed: 'reward' .*'scaled' .*callable"):
         ESMCAgent(env, utility="reward_scaled")
     with pytest.raises(TypeError, match=r"utility must be a string or a callable, got float 1.0; allowed: 'reward'"):
         ESMCAgent(env, utility=1.0)

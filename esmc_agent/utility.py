@@ -101,10 +101,10 @@ class Utility:
     def _warn(self, u: float, reward: Any) -> None:
         if self.mode == "reward":
             what = f"the reward {reward!r} is above 0 and utility='reward' uses it as the utility"
-            hint = "use utility='scaled' (rewards mapped to [-1, 0] by their running range, a terminated step -1)"
+            hint = "Use utility='scaled' (rewards mapped to [-1, 0] by their running range, a terminated step -1)"
         else:
             what = f"the utility function {self.name} returned {u!r}, above 0"
-            hint = "return utilities <= 0, or use utility='scaled'"
+            hint = "Return utilities <= 0, or use utility='scaled'"
         warnings.warn(f"{what}; the paper's rules assume a utility in [-U, 0] with 0 best (the plan is executed "
                       "with p = clip(value / T + 1, 0, 1), the momentum heuristic continues with "
                       "p = clip(1 + u, 0, 1)): above 0 both are 1 and the agent never explores. "

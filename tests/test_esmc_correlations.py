@@ -8,6 +8,9 @@ from test_esmc_envs import CorridorEnv
 
 from esmc_agent import ESMCAgent
 
+# OneMoveEnv's utility is now and then a little above 0: the agent's warning about that is expected here
+pytestmark = pytest.mark.filterwarnings("ignore:the reward .* is above 0:UserWarning")
+
 
 class OneMoveEnv(gym.Env):
     """One movement only, so every step repeats the sequences (0,), (0, 0), ...; channel 0 drives the

@@ -40,7 +40,7 @@ def test_quick_writes_table_figure_runs_and_versions(quick_run):
 
     csvs = sorted((out / "runs").glob("*.csv"))
     assert len(csvs) == len(EXPECTED_ROWS) * QUICK["seeds"]
-    name = "RobotinoBox-v0__ppo__stack__zoo__seed1"
+    name = "RobotinoBox-v1__ppo__stack__zoo__seed1"
     assert (out / "runs" / f"{name}.csv").exists() and (out / "runs" / f"{name}.json").exists()
     for path in csvs:
         with open(path) as f:
@@ -74,12 +74,12 @@ def test_rerun_skips_complete_runs_and_redoes_a_missing_one(quick_run, capsys):
     n = len(EXPECTED_ROWS) * QUICK["seeds"]
     assert f"{n} complete (skipped), 0 to run" in capsys.readouterr().out
     assert {p.name: p.stat().st_mtime_ns for p in runs.iterdir()} == before
-    (runs / "RobotinoBox-v0__random__plain__none__seed0.json").unlink()  # an interrupted run
+    (runs / "RobotinoBox-v1__random__plain__none__seed0.json").unlink()  # an interrupted run
     compare.main(["--quick", "--out", str(out)])
     assert f"{n - 1} complete (skipped), 1 to run" in capsys.readouterr().out
     after = {p.name: p.stat().st_mtime_ns for p in runs.iterdir()}
     changed = {k for k in after if after[k] != before.get(k)}
-    assert changed == {"RobotinoBox-v0__random__plain__none__seed0.json", "RobotinoBox-v0__random__plain__none__seed0.csv"}
+    assert changed == {"RobotinoBox-v1__random__plain__none__seed0.json", "RobotinoBox-v1__random__plain__none__seed0.csv"}
 
 
 def test_replot_from_saved_data(quick_run, capsys):
@@ -104,7 +104,7 @@ def test_parallel_jobs_match_the_inline_runs(tmp_path):
     assert len(inline) == 4
     for path in inline:
         assert path.read_text() == (tmp_path / "jobs" / "runs" / path.name).read_text(), path.name  # seeded
-    job = json.loads((tmp_path / "jobs" / "runs" / "RobotinoBox-v0__esmc__plain__paper__seed1.json").read_text())
+    job = json.loads((tmp_path / "jobs" / "runs" / "RobotinoBox-v1__esmc__plain__paper__seed1.json").read_text())
     assert job["jobs"] == 2
 
 
@@ -126,3 +126,13 @@ def test_bad_arguments():
         compare.parse_args(["--steps", "150", "--bin", "100"])
     args = compare.parse_args(["--quick", "--seeds", "3", "--agents", "esmc,ppo"])
     assert args.seeds == 3 and args.steps == QUICK["steps"] and args.agents == ("esmc", "ppo")
+
+
+def test_env_option_picks_the_version_and_refuses_unknown_ids(tmp_path, capsys):
+    argv = ["--agents", "random", "--steps", "32", "--bin", "16", "--window", "16", "--seeds", "1",
+            "--eval-steps", "8", "--bootstrap-reps", "200"]
+    compare.main(argv + ["--env", "RobotinoBox-v0", "--out", str(tmp_path)])
+    assert (tmp_path / "runs" / "RobotinoBox-v0__random__plain__none__seed0.csv").exists()
+    with pytest.raises(SystemExit):
+        compare.main(argv + ["--env", "RobotinoBox-v9", "--out", str(tmp_path)])
+    assert "not a registered Gymnasium env" in capsys.readouterr().err

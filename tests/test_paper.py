@@ -180,3 +180,16 @@ def test_sequences_are_most_recent_first():
     # "forward, then forward, then right": right is the latest movement, so it comes first
     assert config.FIG5_SEQUENCES["forward, forward, right"] == ("right", "forward", "forward")
     assert config.FRONT_IR == ("IR1", "IR2", "IR9") and config.REAR_IR == ("IR5", "IR6")
+
+
+def test_env_option_sets_the_runs_env_and_its_own_folder():
+    default = cli.parse_args(["fig4"])
+    assert default.env_id == "RobotinoBox-v1" and default.out == Path("results/paper")
+    v0 = cli.parse_args(["fig4", "--env", "RobotinoBox-v0"])
+    assert v0.env_id == "RobotinoBox-v0" and v0.out == Path("results/paper-RobotinoBox-v0")
+    assert cli.parse_args(["fig4", "--env", "RobotinoBox-v0", "--out", "x"]).out == Path("x")
+    run = BaseRun("correlation", "raw", 0, 10, "RobotinoBox-v0")
+    assert run.config()["env_id"] == "RobotinoBox-v0"
+    assert BaseRun("correlation", "raw", 0, 10).config()["env_id"] == "RobotinoBox-v1"
+    fail = FailureRun(0, 10, 20, 1.0, 2.0, 5, "RobotinoBox-v0")
+    assert fail.base.env_id == "RobotinoBox-v0" and fail.config()["env_id"] == "RobotinoBox-v0"

@@ -14,7 +14,7 @@ the output says so; its step time is then no reference.
 
 For stable timings set ``OPENBLAS_NUM_THREADS=1`` before numpy is imported (a threaded BLAS fights the
 env for cores on a small machine); the script records the setting. The agent runs its compiled kernels
-where numba is installed (``esmc_agent.kernels``; ``ESMC_AGENT_NUMBA=0`` forces the numpy path); the
+where numba is installed (``esmc_agent.compiled``; ``ESMC_AGENT_NUMBA=0`` forces the reference, :mod:`esmc_agent.reference`); the
 output says which. The template run comes first, so a first run on a machine also compiles them there.
 ``--threads 1 2`` times each size with each number of threads (``ESMCAgent.threads``), one after the
 other, each on a fresh fill of the same synthetic memory; the rows say which.
@@ -38,7 +38,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from esmc_agent import ESMCAgent, kernels
+from esmc_agent import ESMCAgent, compiled
 from esmc_agent.memory import sequence_code
 
 
@@ -218,7 +218,7 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
                          "agent_over_env_median": float(np.median(ta) / np.median(te)),
                          "largest_block": largest})
     return {"benchmark": "agent_speed", "env": env_name, "metric": args.metric, "args": asdict(args),
-            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "compiled": kernels.AVAILABLE,
+            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "compiled": compiled.AVAILABLE,
             "rows": rows}
 
 

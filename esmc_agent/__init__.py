@@ -1,11 +1,13 @@
 """esmc_agent: the eSMC controller of Maye & Engel, for any Gymnasium env with Discrete actions and Box observations.
 
-Modules, one idea each: :mod:`~esmc_agent.features` (scaling to [0, 1]), :mod:`~esmc_agent.memory`
-(the stored eSMCs), :mod:`~esmc_agent.correlations` (sliding sensor-utility correlations),
-:mod:`~esmc_agent.matching` (the three metrics, k nearest), :mod:`~esmc_agent.planning` (forward
-chaining to T = 2), :mod:`~esmc_agent.acting` (the four branches), :mod:`~esmc_agent.agent` (the API);
-for speed, :mod:`~esmc_agent.kernels` (the per-step loops compiled with numba, where it is installed)
-and :mod:`~esmc_agent.layout` (each block's records sorted by movement sequence, for those kernels).
+Read :mod:`~esmc_agent.reference` first: the algorithm of Methods A-C in plain Python, one function per
+step beside its paper equation. Modules, one idea each: :mod:`~esmc_agent.features` (scaling to
+[0, 1]), :mod:`~esmc_agent.memory` (the stored eSMCs), :mod:`~esmc_agent.correlations` (sliding
+sensor-utility correlations), :mod:`~esmc_agent.planning` (the reference or the compiled prediction),
+:mod:`~esmc_agent.acting` (the four branches), :mod:`~esmc_agent.agent` (the API); for speed,
+:mod:`~esmc_agent.compiled` (a step's prediction and record compiled with numba, where it is
+installed, one module per stage) and :mod:`~esmc_agent.layout` (each block's records sorted by
+movement sequence, for the compiled scans).
 """
 
 from .acting import BRANCHES

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .planning import Prediction
+from .reference import Prediction, execution_probability, momentum_probability
 
 BRANCHES = ("plan", "exploration", "plan_continued", "momentum", "random")
 PLAN, EXPLORATION, PLAN_CONTINUED, MOMENTUM, RANDOM = range(5)
@@ -57,7 +57,7 @@ def momentum(previous: int | None, u: float, n_moves: int, rng: np.random.Genera
     :return: (movement, MOMENTUM or RANDOM).
     """
     if previous is not None:
-        if deterministic or rng.random() < min(max(1.0 + u, 0.0), 1.0):
+        if deterministic or rng.random() < momentum_probability(u):
             return previous, MOMENTUM
     return int(rng.integers(n_moves)), RANDOM
 
@@ -103,7 +103,7 @@ def decide(pred: Prediction | None, plan: list[int], previous: int | None, u: fl
         if values.count(value) > 1:  # a tie: draw among the best
             best = [j for j, v in enumerate(values) if v == value]
             i = best[rng.integers(len(best))]
-        p = min(max(value / horizon + 1.0, 0.0), 1.0)
+        p = execution_probability(value, horizon)
         if deterministic or rng.random() < p:
             second = int(pred.second[i])
             return Decision(int(pred.first[i]), PLAN, [second] if second >= 0 else [], value, p)

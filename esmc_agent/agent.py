@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import acting, kernels, persistence
+from . import acting, compiled, persistence
 from .config import ESMCConfig
 from .context import Context
 from .correlations import CorrelationWindows
@@ -115,9 +115,9 @@ class ESMCAgent:
         value = int(value)
         if value < 1:
             raise ValueError(f"threads={value} is too small; allowed: 1 or more")
-        if kernels.AVAILABLE and value > kernels.max_threads():
+        if compiled.AVAILABLE and value > compiled.max_threads():
             raise ValueError(f"threads={value} is more than numba's thread pool; allowed: 1 .. "
-                             f"{kernels.max_threads()} (NUMBA_NUM_THREADS)")
+                             f"{compiled.max_threads()} (NUMBA_NUM_THREADS)")
         self._planner.threads = value
 
     def _setup(self, config: ESMCConfig, obs_space: gym.Space, action_space: gym.Space,
@@ -263,8 +263,8 @@ class ESMCAgent:
     def _record(self, ctx: Context, m: int, x32: np.ndarray, u: float) -> None:
         """Push (m, o(t+1)) into the context, record this step's eSMCs, complete the previous step's with
         (m, o(t+1), u) and note m, u as m(t+2), u(t+2) in the one before, and update the correlation windows:
-        on the numpy path one method each, compiled (where the windows are, ``CorrelationWindows.compiled``)
-        in one call (:func:`esmc_agent.kernels.record_step`)."""
+        on the reference path one method each, compiled (where the windows are, ``CorrelationWindows.compiled``)
+        in one call (:func:`esmc_agent.compiled.record_step`)."""
         mem, win, prev, prev2 = self.memory, self._windows, ctx.prev, ctx.prev2
         if not win.compiled:
             ctx.push(m, x32)
@@ -279,12 +279,8 @@ class ESMCAgent:
             rows = win.prepare(ctx.codes, x32, u)
             b = mem.blocks[m]
             col = mem.reserve(m, u)
-            pb, pcol, pcodes = (mem.blocks[prev[0]], prev[1], prev[2]) if prev is not None else (b, -1, [])
-            ppb, ppcol = (mem.blocks[prev2[0]], prev2[1]) if prev2 is not None else (b, -1)
-            wrapped = kernels.record_step(ctx.obs, x32, b.X, b.u0, b.t, col, u, self.num_timesteps, pb.X, pb.m1,
-                                          pb.u1, pb.codes, pcol, np.array(pcodes, np.int64), mem.sizes, ppb.m2,
-                                          ppb.u2, ppcol, m, rows, win.ref_x, win.ref_u, win.ring, win.pos, win.count,
-                                          win.S3, win.U2, win._fresh, win.W)
+            wrapped = compiled.record_step((ctx.obs, x32, b.X, b.u0, b.t, col, u, self.num_timesteps, m),
+                                           *mem.completions(m, prev, prev2), win.arrays(rows))
             win.recompute(wrapped, b)
         if prev is not None:
             ctx.prev2 = (prev[0], prev[1])

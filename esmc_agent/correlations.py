@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
+from . import compiled as _compiled
 from ._grow import ensure_capacity
 from .memory import Block
 
@@ -33,8 +33,10 @@ class CorrelationWindows:
     :param history: H, the largest history length.
     :param window: W, repetitions per window.
 
-    ``compiled`` (default: :data:`esmc_agent.kernels.AVAILABLE`) updates the sums and computes r through
-    the compiled kernels (the same arithmetic); False uses numpy.
+    The agent updates the windows with :meth:`update` on the reference path, and on the compiled one
+    (``compiled``, default :data:`esmc_agent.compiled.AVAILABLE`) through
+    :func:`esmc_agent.compiled.record_step` (the same arithmetic) with the rows of :meth:`prepare`, the
+    arrays of :meth:`arrays` and :meth:`recompute` after it. The compiled planner reads :meth:`sums`.
     """
 
     SUMS = ("U2", "S3")
@@ -56,7 +58,7 @@ class CorrelationWindows:
         self.ref_u = 0.0
         self._tau = np.arange(history + 1)
         self._lower = (self._tau[None, :] <= self._tau[:, None])[:, :, None].astype(np.float64)  # [h, tau]
-        self.compiled = kernels.AVAILABLE
+        self.compiled = _compiled.AVAILABLE
 
     def _row(self, code: int, level: int) -> int:
         row = self.rows.get(code)
@@ -85,12 +87,6 @@ class CorrelationWindows:
         """
         L = len(codes)
         rows = self.prepare(codes, block.context(col)[: self.S], float(block.u0[col]))
-        if self.compiled:
-            wrapped = kernels.window_update(rows, block.context(col), float(block.u0[col]), self.ref_x, self.ref_u,
-                                            block.X, block.u0, self.ring, self.pos, self.count, self.S3, self.U2,
-                                            self._fresh, col, self.W)
-            self.recompute(wrapped, block)
-            return
         x = (block.context(col).reshape(self.H + 1, self.S) - self.ref_x) * self._lower[:L]
         u = np.full(L, block.u0[col] - self.ref_u)
         pos = self.pos[rows]
@@ -131,7 +127,7 @@ class CorrelationWindows:
     def recompute(self, rows: np.ndarray, block: Block) -> None:
         """Recompute the sums of windows whose write position wrapped, from their contexts.
 
-        :param rows: the rows (as :func:`esmc_agent.kernels.window_update` returns them). :param block: the block.
+        :param rows: the rows (as :func:`esmc_agent.compiled.record_step` returns them). :param block: the block.
         """
         for row in rows:
             self._recompute(int(row), block)
@@ -156,37 +152,37 @@ class CorrelationWindows:
         r[n[:, 0, 0] < 3] = 1.0
         return r
 
-    def abs_r(self, codes: list[int]) -> np.ndarray:
-        """|r| of the given sequences (cached until their windows change), for distance weights.
-
-        :param codes: sequence codes.
-        :return: shape (len(codes), H + 1, S); ones for a sequence with fewer than 3 samples.
-        """
-        rows = [self.rows.get(c, -1) for c in codes]
-        stale = [r for r in rows if r >= 0 and not self._fresh[r]]
-        if stale:
-            st = np.array(stale)
-            if self.compiled:
-                kernels.abs_r_rows(st, self.count, self.U2, self.S3, ZERO_VARIANCE, self._abs_r)
-            else:
-                self._abs_r[st] = np.abs(self._r(st))
-            self._fresh[st] = True
-        if min(rows) >= 0:
-            return self._abs_r[rows]
-        out = np.ones((len(codes), self.H + 1, self.S))
-        known = [i for i, r in enumerate(rows) if r >= 0]
-        out[known] = self._abs_r[[rows[i] for i in known]]
-        return out
-
     def rows_of(self, codes: list[int]) -> np.ndarray:
         """:param codes: sequence codes. :return: their window rows, -1 for a sequence not seen."""
         get = self.rows.get
         return np.array([get(c, -1) for c in codes], np.int64)
 
     def sums(self) -> tuple[np.ndarray, ...]:
-        """:return: (count, U2, S3, fresh, abs_r cache), the arrays :func:`esmc_agent.kernels.sequence_weights`
-        reads and updates."""
+        """:return: (count, U2, S3, fresh, |r| cache), the arrays the compiled planner reads and updates
+            (:data:`~esmc_agent.compiled.records.WindowSums`)."""
         return self.count, self.U2, self.S3, self._fresh, self._abs_r
+
+    def arrays(self, rows: np.ndarray) -> tuple:
+        """:param rows: the rows of a step's sequences (from :meth:`prepare`).
+        :return: the windows as :func:`esmc_agent.compiled.record_step` updates them
+            (:data:`~esmc_agent.compiled.records.WindowState`)."""
+        return (rows, self.ref_x, self.ref_u, self.ring, self.pos, self.count, self.S3, self.U2, self._fresh,
+                self.W)
+
+    def window(self, code: int) -> tuple[np.ndarray, int]:
+        """The contexts in the window of one sequence (for :mod:`esmc_agent.reference`).
+
+        :param code: its sequence code.
+        :return: (their columns in the block of the sequence's latest movement, oldest first; the
+            history length h of the sequence, -1 for a sequence not seen).
+        """
+        row = self.rows.get(code)
+        if row is None:
+            return np.zeros(0, np.int64), -1
+        n, p = int(self.count[row]), int(self.pos[row])
+        ring = self.ring[row]
+        cols = ring[:n] if n < self.W else np.concatenate([ring[p:], ring[:p]])
+        return cols.copy(), int(self.level[row])
 
     def r(self, code: int, level: int) -> np.ndarray:
         """Signed r of one sequence.

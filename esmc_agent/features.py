@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
-from . import kernels
+from . import compiled
 
 #: A bound at or beyond this magnitude counts as unbounded (some envs write float32's max for "no bound").
 UNBOUNDED = 1e30
@@ -64,7 +64,7 @@ class FeatureScaler:
                 f"observation has shape {x.shape}, expected {self.shape} (the env's observation_space.shape)"
             )
         x = x.reshape(-1)
-        if kernels.within(x, self._check_low, self._check_high) if kernels.AVAILABLE else \
+        if compiled.within(x, self._check_low, self._check_high) if compiled.AVAILABLE else \
                 ((x >= self._check_low) & (x <= self._check_high)).all():
             return x
         bad = ~np.isfinite(x)

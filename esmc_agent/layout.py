@@ -45,6 +45,11 @@ class SortedBlock:
         self.m2 = np.zeros(0, np.int32)
         self._last_t = -1  # t of the last covered block column (to notice a replaced block)
 
+    def arrays(self) -> tuple:
+        """:return: the copy as the compiled calls take it
+            (:data:`~esmc_agent.compiled.records.SortedCopy`: X, codes, orig, m1, m2)."""
+        return self.X, self.codes, self.orig, self.m1, self.m2
+
     @property
     def covered(self) -> int:
         """:return: the block columns 0 .. covered - 1 held here (the tail is the rest)."""

@@ -97,6 +97,11 @@ class Block:
         self.n = col + 1
         return col
 
+    def arrays(self) -> tuple:
+        """:return: the block as the compiled calls take it
+            (:data:`~esmc_agent.compiled.records.BlockArrays`: X, codes, m1, m2, u0, u1, u2, n)."""
+        return self.X, self.codes, self.m1, self.m2, self.u0, self.u1, self.u2, self.n
+
     def context(self, cols: np.ndarray | int) -> np.ndarray:
         """:param cols: columns. :return: their contexts o(t), ..., o(t-H), shape ((H + 1) * S, len(cols))."""
         return self.X[self.S :, cols]
@@ -143,7 +148,7 @@ class Memory:
 
     def reserve(self, move: int, u: float) -> int:
         """Count step t's records (u(t) in the utility sum) and make room for them in block ``move``; the
-        column is then written by :meth:`Block.write` (or the compiled :func:`esmc_agent.kernels.record_step`).
+        column is then written by :meth:`Block.write` (or the compiled :func:`esmc_agent.compiled.record_step`).
 
         :param move: m(t). :param u: u(t).
         :return: the column in block ``move``.
@@ -177,6 +182,26 @@ class Memory:
         b = self.blocks[move]
         b.m2[col] = next_next_move
         b.u2[col] = u
+
+    def all_blocks(self) -> tuple:
+        """:return: every block's X, level-0 codes, m1, u1 and used columns, each a tuple by movement
+            (:data:`~esmc_agent.compiled.records.AllBlocks`)."""
+        blocks = self.blocks
+        return (tuple([b.X for b in blocks]), tuple([b.codes[0] for b in blocks]), tuple([b.m1 for b in blocks]),
+                tuple([b.u1 for b in blocks]), tuple([b.n for b in blocks]))
+
+    def completions(self, move: int, prev: tuple | None, prev2: tuple | None) -> tuple[tuple, tuple]:
+        """The records a step completes, as :func:`esmc_agent.compiled.record_step` takes them.
+
+        :param move: m(t+1), the block of the new record (stands in where there is no record to complete).
+        :param prev: (m(t), column, codes) of the previous step's record, or None.
+        :param prev2: (m(t-1), column) of the record before it, or None.
+        :return: (:data:`~esmc_agent.compiled.records.Completion`,
+            :data:`~esmc_agent.compiled.records.SecondCompletion`); column -1 where there is none.
+        """
+        pb, pcol, pcodes = (self.blocks[prev[0]], prev[1], prev[2]) if prev is not None else (self.blocks[move], -1, [])
+        ppb, ppcol = (self.blocks[prev2[0]], prev2[1]) if prev2 is not None else (self.blocks[move], -1)
+        return (pb.X, pb.m1, pb.u1, pb.codes, pcol, np.array(pcodes, np.int64), self.sizes), (ppb.m2, ppb.u2, ppcol)
 
     @property
     def total(self) -> int:

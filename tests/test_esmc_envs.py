@@ -77,5 +77,52 @@ class CartPoleUtility(gym.Wrapper):
 
 
 def test_envs_pass_the_gymnasium_checker():
-    for env in (CorridorEnv(), RandomEnv(), RandomEnv(levels=3)):
+    for env in (CorridorEnv(), RandomEnv(), RandomEnv(levels=3), WideEnv(), WideEnv(levels=3, active=4)):
         check_env(env, skip_render_check=True)
+
+
+class WideEnv(gym.Env):
+    """16 channels of unequal ranges, some unbounded: the channels the agent must scale one by one.
+
+    Channel kinds, in turn: [0, 1], [-3, 3], [0, 0.02], [0, 250], (-inf, inf), [0, inf), [-1, 1e30]
+    (a bound of 1e30 counts as none), [5, 6]. The utility depends on channels 1 (-) and 3 (+), so
+    their correlations have both signs. ``levels`` quantizes each channel's unit draw (0: continuous);
+    ``active`` channels vary, the others stay at one value (so exact matching can find matches).
+
+    :param n_moves: actions. :param levels: quantization levels (0: none). :param active: varying channels.
+    :param p_end: probability that a step ends the episode.
+    """
+
+    metadata = {"render_modes": []}
+    KINDS = ((0.0, 1.0), (-3.0, 3.0), (0.0, 0.02), (0.0, 250.0), (-np.inf, np.inf), (0.0, np.inf), (-1.0, 1e30),
+             (5.0, 6.0))
+
+    def __init__(self, n_moves: int = 4, levels: int = 0, active: int = 16, p_end: float = 0.03) -> None:
+        kinds = [self.KINDS[i % len(self.KINDS)] for i in range(16)]
+        self.low = np.array([lo for lo, _ in kinds], np.float32)
+        self.high = np.array([hi for _, hi in kinds], np.float32)
+        self.observation_space = spaces.Box(self.low, self.high, (16,), np.float32)
+        self.action_space = spaces.Discrete(n_moves)
+        self.levels, self.active, self.p_end = levels, active, p_end
+
+    def _obs(self):
+        unit = self.np_random.random(16)
+        if self.levels:
+            unit = np.round(unit * (self.levels - 1)) / (self.levels - 1)
+        unit[self.active :] = 0.5
+        low, high = self.low.astype(np.float64), self.high.astype(np.float64)
+        finite = np.isfinite(low) & np.isfinite(high) & (high < 1e29)
+        span = np.where(finite, high - low, 0.0)
+        x = np.where(finite, np.where(finite, low, 0.0) + unit * span, 40.0 * (unit - 0.5))
+        x = np.where(np.isfinite(low) & ~finite, np.where(np.isfinite(low), low, 0.0) + 20.0 * unit, x)  # above it
+        self.unit = unit
+        return x.astype(np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self._obs(), {}
+
+    def step(self, action):
+        obs = self._obs()
+        u = -(0.4 + 0.5 * self.unit[1] - 0.3 * self.unit[3] + 0.2 * self.np_random.random()) + 0.2 * (int(action) == 0)
+        return obs, float(min(u, 0.0)), bool(self.np_random.random() < self.p_end), False, {}

@@ -1,5 +1,6 @@
-"""Planning and acting: a loop-over-records reference of spec/AGENT.md against the vectorised planner,
-the corridor worked by hand, and the execution and momentum probabilities under a fixed seed."""
+"""Planning and acting: a brute force of spec/AGENT.md over the step history (loops over records, r from
+numpy.corrcoef, float64) against both paths, the corridor worked by hand, and the execution and momentum
+probabilities under a fixed seed."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 from test_esmc_envs import U_LEFT, U_RIGHT, CorridorEnv, RandomEnv
 
-from esmc_agent import ESMCAgent, kernels
+from esmc_agent import ESMCAgent, compiled
 from esmc_agent.acting import MOMENTUM, RANDOM, decide
 
 
@@ -103,17 +104,17 @@ def reference_plans(hist, metric, H, k, W, T):
     return {key: float(np.mean(v)) for key, v in values.items()}, n_similar, max_d
 
 
-@pytest.mark.parametrize("compiled", [False] + [True] * kernels.AVAILABLE)
+@pytest.mark.parametrize("on_compiled", [False] + [True] * compiled.AVAILABLE)
 @pytest.mark.parametrize("metric,levels,T", [("correlation", 0, 2), ("euclidean", 5, 2), ("exact", 3, 2),
                                               ("correlation", 0, 1)])
-def test_planner_matches_the_reference(metric, levels, T, compiled):
+def test_planner_matches_the_brute_force(metric, levels, T, on_compiled):
     """Random observations (quantized for euclidean, with exact ties, and for exact), random utilities
-    and episode ends; small k and W so that ties, window slides and back-off all happen. Both the numpy
-    path and the compiled kernels (where numba is installed)."""
+    and episode ends; small k and W so that ties, window slides and back-off all happen. Both the
+    reference and the compiled path (where numba is installed)."""
     H, k, W = 2, 4, 12
     env = RandomEnv(n_obs=3, n_moves=3, levels=levels, p_end=0.2 if metric == "exact" else 0.04)
     agent = ESMCAgent(env, metric=metric, history=H, k=k, horizon=T, window=W, seed=3)
-    agent._planner.compiled = agent._windows.compiled = compiled
+    agent._planner.compiled = agent._windows.compiled = on_compiled
     checked = []
 
     def check(hist):

@@ -9,7 +9,7 @@ from benchmarks import speed_agent  # noqa: E402
 
 
 def test_speed_agent_runs_with_a_tiny_budget():
-    threads = (1, 2) if speed_agent.kernels.AVAILABLE and speed_agent.kernels.max_threads() >= 2 else (1,)
+    threads = (1, 2) if speed_agent.compiled.AVAILABLE and speed_agent.compiled.max_threads() >= 2 else (1,)
     args = speed_agent.AgentSpeedArgs(sizes=(400, 2000), reps=5, warmup=2, template_steps=60, threads=threads)
     result = speed_agent.run(args=args)
     assert result["env"] == "RobotinoBox-v0"

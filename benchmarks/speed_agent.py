@@ -243,7 +243,7 @@ def main(argv: list[str] | None = None) -> dict:
         path = write_json(Path(ns.out) / "agent_speed.json", result)
     except ImportError:
         path = None
-    path_name = "compiled kernels (numba)" if result["compiled"] else "numpy path"
+    path_name = "compiled path (numba)" if result["compiled"] else "reference (no numba)"
     passes = result["args"]["passes"]
     print(f"agent step (act + observe) against the env step, {result['env']}, metric {result['metric']}, "
           f"{path_name}" + (f", each step the fastest of {passes} passes:" if passes > 1 else ":"))

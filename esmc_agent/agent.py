@@ -103,7 +103,7 @@ class ESMCAgent:
         The predictions, and so every action and the memory, are the same for any number: each thread
         keeps the k nearest of its share, merged by the same order. More threads pay off for large
         memories on free cores (measured in ``python -m benchmarks.speed agent --threads N``); with
-        several agents or experiments at once, keep 1. Without numba (the numpy path) it has no effect.
+        several agents or experiments at once, keep 1. Without numba (the reference) it has no effect.
         Not saved with the agent.
         """
         return self._planner.threads

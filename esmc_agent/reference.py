@@ -29,9 +29,11 @@ m(t): o(t+1), o(t), ..., o(t-H), the sequence codes, u(t), m(t+1), u(t+1)), the 
 both paths).
 
 Arithmetic: distances are float32 sums added in the order tau = 0..h, s = 1..S (the compiled scans
-add in the same order, so step 1 agrees bit for bit); plan values are float64 sums in branch order.
-The compiled step 2 adds a chained distance in another order (see :func:`predict`); where that
-changes a decision, the compiled path is authoritative (it made the published figures).
+add in the same order, so step 1 agrees bit for bit); plan values are float64 sums in branch order,
+as the compiled path sums them. The compiled step 2 adds a chained distance in another order (see
+:func:`predict`), which can round the last bit differently; where that changes a decision, the
+compiled path is authoritative (it made the published figures). In the tests and in fixed-seed
+RobotinoBox-v0 runs no prediction differed.
 """
 
 from __future__ import annotations

@@ -257,3 +257,21 @@ def test_parallel_twins_return_exactly_what_the_serial_path_does(metric, monkeyp
                 got = kernel(block, srt, query, windows, shared, blocks)
                 assert all(np.array_equal(e, g) for e, g in zip(expected, got)), (kernel, threads)
     assert ties > 100  # equal distances, where the tie rule (the later column) decides
+
+
+@needs_numba
+def test_the_disk_cache_follows_every_stage_module():
+    """numba checks a function's disk cache against its own module's source only, yet compiles the
+    functions it calls from other stage modules into it: every compiled function here carries the
+    stamp of the whole package instead, so that an edit in any stage module recompiles its callers."""
+    import numba
+
+    from esmc_agent.compiled import _jit, chain, predict, record, scan, sums, topk, windows
+
+    stamped = 0
+    for module in (chain, predict, record, scan, sums, topk, windows):
+        for obj in vars(module).values():
+            if isinstance(obj, numba.core.registry.CPUDispatcher):
+                assert obj._cache._cache_file._source_stamp == _jit.STAMP, obj
+                stamped += 1
+    assert stamped >= 20

@@ -10,9 +10,10 @@ Modules, one stage each:
 - :mod:`~esmc_agent.compiled.predict`: the whole prediction (:func:`predict_step`) and the plan values;
 - :mod:`~esmc_agent.compiled.record`: a learning step's writes (:func:`record_step`) and the bounds check.
 
-It computes what :mod:`esmc_agent.reference` computes (tests compare them call by call); where float32
-summation order could differ (step 2 sums the shared part and the one-step part of a chained
-distance separately), this path is authoritative: the published figures come from it. Scans run over
+It computes what :mod:`esmc_agent.reference` computes, bit for bit in every test (they are compared
+call by call); step 2 sums the shared part and the one-step part of a chained distance separately,
+so float32 rounding could differ from the reference in the last bit, and then this path is
+authoritative: the published figures come from it. Scans run over
 chunks of columns, row by row, so that the columns of a chunk are independent, vectorised sums, and
 over the ranges of a block's sorted copy (:mod:`~esmc_agent.layout`) where the matching columns are
 contiguous. ``AVAILABLE`` is False without numba or with ``ESMC_AGENT_NUMBA=0``.

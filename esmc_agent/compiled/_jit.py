@@ -7,8 +7,10 @@ disk (``cache=True``), so only the first run on a machine pays the compile time.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import types
+from pathlib import Path
 
 try:
     if os.environ.get("ESMC_AGENT_NUMBA", "1") == "0":
@@ -30,20 +32,35 @@ METRIC_CODES = {"correlation": CORRELATION, "euclidean": EUCLIDEAN, "exact": EXA
 CHUNK = 8192
 
 
+#: a hash of every module of this package: the disk cache's source stamp of each compiled function
+STAMP = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(Path(__file__).parent.glob("*.py")))).digest()
+
+
+def _stamped(dispatcher):
+    """Stamp a compiled function's disk cache with :data:`STAMP`. numba checks a cache against the
+    source of the function's own module only, and compiles its callees into it: an edit of a stage
+    module would otherwise leave the cached callers of its functions running the old code. (numba's
+    cache internals; where they differ, its own stamp stays.)"""
+    cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if hasattr(cache_file, "_source_stamp"):
+        cache_file._source_stamp = STAMP
+    return dispatcher
+
+
 def jit(fn):
     """Compile ``fn`` with numba (cached on disk), or leave it as it is without numba."""
-    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+    return _stamped(numba.njit(cache=True, nogil=True)(fn)) if AVAILABLE else fn
 
 
 def jit_parallel(fn):
     """As :func:`jit`, with ``prange`` loops run by numba's thread pool (``numba.set_num_threads``)."""
-    return numba.njit(cache=True, nogil=True, parallel=True)(fn) if AVAILABLE else fn
+    return _stamped(numba.njit(cache=True, nogil=True, parallel=True)(fn)) if AVAILABLE else fn
 
 
 def jit_inline(fn):
     """As :func:`jit`, inlined into every compiled caller (numba's ``inline="always"``): for the small
     helpers of the inner loops, whose calls would otherwise pass arrays by reference count."""
-    return numba.njit(cache=True, nogil=True, inline="always")(fn) if AVAILABLE else fn
+    return _stamped(numba.njit(cache=True, nogil=True, inline="always")(fn)) if AVAILABLE else fn
 
 
 prange = numba.prange if AVAILABLE else range

@@ -260,6 +260,16 @@ def plan_values(branches: list[tuple[int, float, list[tuple[int, float]]]], T: i
     return values
 
 
+# ----- Methods C: acting ----------------------------------------------------------------------------------
+# Each step, in this order (spec, Acting; implemented once, for both paths, by esmc_agent.acting.decide):
+# 1. plan:           predictions exist and a draw with p = execution_probability(u(pi_hat), T) accepts the
+#                    best plan pi_hat = argmax u(pi) (ties at random): the plan becomes pi_hat, execute m1;
+# 2. exploration:    predictions exist and the draw rejects it ("Otherwise a new behavior is explored"):
+#                    drop the plan; the movement comes from the momentum heuristic (choice);
+# 3. plan_continued: no predictions, movements of the plan remain ("The robot follows the action plan
+#                    until each movement was executed or the action is updated by new predictions");
+# 4. momentum:       no plan: continue m(t) with p = momentum_probability(u(t)), else a uniformly random
+#                    movement ("random").
 def execution_probability(value: float, T: int) -> float:
     """p = clip(u(pi_hat) / T + 1, 0, 1) (Methods C: "The utility of the most promising action u(pi_hat)
     is transformed into a probability p = u(pi_hat)/T + 1, and pi_hat gets into execution with this

@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from robotino_env import RobotinoBoxEnv
@@ -47,15 +46,14 @@ class Recorder:
         self.env = env
         model = env.model
         self.nq, self.nv = model.nq, model.nv
-        size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        env._record_state = np.zeros((1, env.frame_skip, size))
+        env.record_physics_states()
         self.wheel_pos = np.array([model.body(f"wheel{i}").pos for i in (1, 2, 3)])
 
     def step(self, action: int) -> tuple[np.ndarray, np.ndarray, dict]:
         """One epoch: (qpos (n, nq), qvel (n, nv), info) of its physics steps."""
-        _, reward, _, _, info = self.env.step(action)
-        info["reward"] = reward
-        state = self.env._record_state[0]
+        obs, reward, _, _, info = self.env.step(action)
+        info["reward"], info["obs"] = reward, obs
+        state = self.env.physics_states
         return state[:, 1 : 1 + self.nq].copy(), state[:, 1 + self.nq : 1 + self.nq + self.nv].copy(), info
 
     @staticmethod
@@ -121,6 +119,7 @@ def random_run(drive: str = "v1", timestep: float | None = None, epochs: int = 4
     terms = {t: 0.0 for t in TERMS}
     for a in actions:
         qpos, _, info = rec.step(int(a))
+        currents.append(info["obs"][1:4])
         dyaw = (info["yaw"] - yaw_prev + math.pi) % (2 * math.pi) - math.pi
         yaw_sum += abs(dyaw)
         yaw_prev = info["yaw"]
@@ -128,7 +127,6 @@ def random_run(drive: str = "v1", timestep: float | None = None, epochs: int = 4
         rewards.append(info["reward"])
         for t in TERMS:
             terms[t] += info["utility_terms"][t] / epochs
-        currents.append(env._samples[1:, 1:4].mean(axis=0))
     env.close()
     return RandomRun(math.degrees(yaw_sum), lift, float(np.mean(rewards)), terms, np.mean(currents, axis=0))
 

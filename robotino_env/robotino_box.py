@@ -487,6 +487,21 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
                     f"{name} must be in 1..{limit} pixels (the scene's <visual><global off{name}>), got {value}"
                 )
 
+    def record_physics_states(self, on: bool = True) -> None:
+        """Keep the full physics state of every physics step of each following epoch (or stop).
+
+        For measurements of the drive (``benchmarks.drive``): after each ``step``,
+        :attr:`physics_states` holds the epoch's states, one row per physics step, in MuJoCo's
+        ``mjSTATE_FULLPHYSICS`` layout (time, qpos, qvel, ...). Off by default: it costs memory traffic.
+        """
+        size = mujoco.mj_stateSize(self.model, _STATE_SPEC)
+        self._record_state = np.zeros((1, self.frame_skip, size)) if on else None
+
+    @property
+    def physics_states(self) -> np.ndarray | None:
+        """The last epoch's physics states, (frame_skip, state size), while recording; else None."""
+        return None if self._record_state is None else self._record_state[0]
+
     @property
     def dt(self) -> float:
         """Seconds of simulated time per env step (one epoch)."""

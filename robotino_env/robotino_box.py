@@ -445,13 +445,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         """Set the integrator and the servos of ``self.drive``; v0's are the model XML's own."""
         drive, model = self.drive, self.model
         model.opt.integrator = INTEGRATORS[drive.integrator]
-        for i in range(model.nu):
-            if (model.actuator_gainprm[i, 0], model.actuator_biasprm[i, 2]) != (drive.servo_gain, -drive.servo_gain):
-                model.actuator_gainprm[i, 0] = drive.servo_gain
-                model.actuator_biasprm[i, 2] = -drive.servo_gain
-            if tuple(model.actuator_forcerange[i]) != (-drive.torque_limit, drive.torque_limit):
-                model.actuator_forcerange[i] = (-drive.torque_limit, drive.torque_limit)
-                model.actuator_forcelimited[i] = 1
+        model.actuator_gainprm[:, 0] = drive.servo_gain  # velocity servo: force = kv (ctrl - velocity)
+        model.actuator_biasprm[:, 2] = -drive.servo_gain
+        model.actuator_forcerange[:] = (-drive.torque_limit, drive.torque_limit)
+        model.actuator_forcelimited[:] = 1
 
     def _ramp_profile(self) -> np.ndarray | None:
         """Share of the set-point change applied at each physics step of an epoch (None: at once).
@@ -569,7 +566,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             self._state[None],
             self._control[:, :nstep],
             initial_warmstart=self._warmstart,
-            state=self._record_state if self._record_state is None else self._record_state[:, :nstep],
+            state=None if self._record_state is None else self._record_state[:, :nstep],
             sensordata=self._sensordata[:, :nstep],
             skip_checks=True,
             nstep=nstep,

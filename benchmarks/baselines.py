@@ -76,19 +76,38 @@ class ContextStack(gym.Wrapper):
         return self._frames.reshape(-1).copy(), reward, terminated, truncated, info
 
 
-def make_env(env_id: str, input_kind: str, history: int = 3, max_episode_steps: int | None = None) -> gym.Env:
+def make_env(env_id: str, input_kind: str, history: int = 3, max_episode_steps: int | None = None,
+             env_kwargs: dict[str, Any] | None = None) -> gym.Env:
     """:param input_kind: ``"plain"`` (the env's observation) or ``"stack"`` (:class:`ContextStack`).
     :param max_episode_steps: override the registered time limit (evaluation episodes).
+    :param env_kwargs: keywords for ``gymnasium.make`` (e.g. ``{"arena_size": [3.0, 1.8]}``).
     """
     import robotino_env  # noqa: F401  registers the env in spawned workers
 
-    kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    kwargs = dict(env_kwargs or {})
+    if max_episode_steps is not None:
+        kwargs["max_episode_steps"] = max_episode_steps
     env = gym.make(env_id, **kwargs)
     if input_kind == "stack":
         return ContextStack(env, history=history)
     if input_kind != "plain":
         raise ValueError(f"input must be 'plain' or 'stack', got {input_kind!r}")
     return env
+
+
+class FirstResetSeed(gym.Wrapper):
+    """Gives the first ``reset()`` that comes without a seed this one, so that SB3's ``learn()`` (whose
+    first reset is unseeded) starts from the same pose as an agent that resets with ``seed`` itself."""
+
+    def __init__(self, env: gym.Env, seed: int) -> None:
+        super().__init__(env)
+        self._first_seed: int | None = int(seed)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is None:
+            seed = self._first_seed
+        self._first_seed = None
+        return self.env.reset(seed=seed, options=options)
 
 
 # ------------------------------------------------------------------------------ hyperparameters
@@ -106,17 +125,18 @@ class LinearSchedule:
 
 
 def load_hyperparams(algo: str, which: str, env_id: str = "RobotinoBox-v1",
-                     folder: Path = HYPERPARAMS_DIR) -> dict[str, Any]:
+                     folder: Path = HYPERPARAMS_DIR, file: str | Path | None = None) -> dict[str, Any]:
     """The hyperparameters of one algorithm, from ``<folder>/<algo>.yml`` (RL Zoo layout).
 
     ``default`` is the file's ``default`` block; ``zoo`` is that block updated by the ``<env_id>`` block.
 
     :param algo: ``"ppo"`` or ``"dqn"``. :param which: ``"zoo"`` or ``"default"``.
+    :param file: this file instead of ``<folder>/<algo>.yml`` (the same layout).
     :return: a plain dict as written in the file (``lin_`` strings kept; see :func:`sb3_kwargs`).
     """
     import yaml
 
-    path = Path(folder) / f"{algo}.yml"
+    path = Path(folder) / f"{algo}.yml" if file is None else Path(file)
     if not path.exists():
         raise FileNotFoundError(f"no hyperparameter file {path}")
     with open(path) as f:
@@ -144,12 +164,13 @@ def sb3_kwargs(params: dict[str, Any]) -> tuple[str, int, dict[str, Any]]:
     return policy, n_envs, kw
 
 
-def make_sb3(algo: str, params: dict[str, Any], env_id: str, input_kind: str, seed: int, history: int = 3):
+def make_sb3(algo: str, params: dict[str, Any], env_id: str, input_kind: str, seed: int, history: int = 3,
+             env_kwargs: dict[str, Any] | None = None):
     """Build an SB3 PPO or DQN on a DummyVecEnv of ``n_envs`` copies of the env.
 
-    Seeding: python, numpy and torch with ``seed``, the action space with ``seed``, env i reset with
-    ``seed + 1000 * i`` (env 0 gets the run seed, like the other agents' single env; the offset keeps
-    the envs of different seeds apart).
+    Seeding: python, numpy and torch with ``seed``, the action space with ``seed``; the first reset of
+    env i (``learn()``'s) with ``seed + 1000 * i`` (:class:`FirstResetSeed`): env 0 starts from the pose
+    the other agents' single env starts from, and the offset keeps the envs of different seeds apart.
 
     :param history: ContextStack's H for ``input_kind="stack"``.
     :return: (model, n_envs).
@@ -160,12 +181,11 @@ def make_sb3(algo: str, params: dict[str, Any], env_id: str, input_kind: str, se
 
     cls = {"ppo": PPO, "dqn": DQN}[algo]
     policy, n_envs, kw = sb3_kwargs(params)
-    venv = DummyVecEnv([lambda: make_env(env_id, input_kind, history) for _ in range(n_envs)])
+    venv = DummyVecEnv([lambda i=i: FirstResetSeed(make_env(env_id, input_kind, history, env_kwargs=env_kwargs),
+                                                   seed + 1000 * i) for i in range(n_envs)])
     set_random_seed(seed)
     model = cls(policy, venv, seed=None, device="cpu", verbose=0, **kw)
     model.action_space.seed(seed)
-    for i, env in enumerate(venv.envs):  # the seeded generators carry into learn()'s unseeded reset
-        env.reset(seed=seed + 1000 * i)
     return model, n_envs
 
 

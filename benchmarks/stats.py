@@ -7,7 +7,14 @@
   :func:`interval_estimate`: the statistic with its percentile confidence interval (rliable's
   ``get_interval_estimates(..., method="percentile")``).
 - :func:`curve_interval`: the same per point of a learning curve, resampling whole runs.
-- :func:`trailing_mean` and :func:`steps_to_threshold`: the trailing-window values of binned curves.
+- :func:`trailing_mean`, :func:`steps_to_threshold` (the first trailing window at or below a level)
+  and :func:`sustained_threshold` (the first step after which every trailing window stays there), and
+  :func:`area_under_curve` (the per-step mean of a binned curve up to a step): learning speed.
+- :func:`paired_difference`: the mean of per-seed differences with a bootstrap interval over seeds.
+- :func:`probability_of_improvement`: rliable's P(X > Y) (the Mann-Whitney U statistic over all pairs
+  of runs, ties half) with its stratified-bootstrap interval.
+- :func:`performance_profile`: rliable's score distribution, the share of runs better than tau, with
+  a bootstrap band.
 
 numpy/scipy only; ``rliable`` itself pulls arch, statsmodels, pandas and seaborn.
 """
@@ -20,7 +27,8 @@ import numpy as np
 from scipy.stats import trim_mean
 
 __all__ = ["iqm", "stratified_bootstrap", "interval_estimate", "curve_interval", "trailing_mean",
-           "steps_to_threshold"]
+           "steps_to_threshold", "sustained_threshold", "area_under_curve", "paired_difference",
+           "probability_of_improvement", "performance_profile"]
 
 
 def iqm(scores: np.ndarray, axis: int | None = None) -> np.ndarray | float:
@@ -130,3 +138,96 @@ def steps_to_threshold(bin_ends: np.ndarray, bins: np.ndarray, window_bins: int,
     if ok.size == 0:
         return int(budget), False
     return int(np.asarray(bin_ends)[window_bins - 1 + ok[0]]), True
+
+
+def sustained_threshold(bin_ends: np.ndarray, bins: np.ndarray, window_bins: int, threshold: float,
+                        budget: int) -> tuple[int, bool]:
+    """First step after which every later trailing-window mean stays at or below a threshold.
+
+    Full windows only. Where the last full window is above the threshold, the run never got there
+    (it counts as ``budget``); where every full window is at or below it, the first full window's end.
+
+    :return: (step, reached).
+    """
+    means = trailing_mean(bins, window_bins)[window_bins - 1 :]
+    above = np.flatnonzero(means > threshold + 1e-12)
+    if means.size == 0 or (above.size and above[-1] == means.size - 1):
+        return int(budget), False
+    first_ok = 0 if above.size == 0 else above[-1] + 1
+    return int(np.asarray(bin_ends)[window_bins - 1 + first_ok]), True
+
+
+def area_under_curve(bins: np.ndarray, n_bins: int | None = None) -> np.ndarray | float:
+    """The area under a binned curve normalised per step: the mean of its first ``n_bins`` bins (of
+    equal size), i.e. the mean of the per-step values up to that step.
+
+    :param bins: (..., n_bins) per-bin means.
+    """
+    b = np.asarray(bins, dtype=np.float64)
+    n = b.shape[-1] if n_bins is None else int(n_bins)
+    if not 1 <= n <= b.shape[-1]:
+        raise ValueError(f"n_bins must be in 1..{b.shape[-1]}, got {n}")
+    out = b[..., :n].mean(axis=-1)
+    return float(out) if out.ndim == 0 else out
+
+
+def _percentile_interval(dist: np.ndarray, confidence: float) -> tuple[float, float]:
+    alpha = 100.0 * (1.0 - confidence) / 2.0
+    low, high = np.percentile(dist, [alpha, 100.0 - alpha])
+    return float(low), float(high)
+
+
+def paired_difference(x: np.ndarray, y: np.ndarray, reps: int = 10_000, confidence: float = 0.95,
+                      seed: int = 0) -> tuple[float, float, float]:
+    """Mean of the paired differences x_i - y_i (run i of both on the same seed), with a percentile
+    bootstrap interval that resamples the pairs.
+
+    :return: (mean difference, low, high).
+    """
+    d = np.asarray(x, dtype=np.float64) - np.asarray(y, dtype=np.float64)
+    if d.ndim != 1 or d.size < 1 or not np.all(np.isfinite(d)):
+        raise ValueError("x and y must be equal-length 1-D arrays of finite paired scores")
+    idx = np.random.default_rng(seed).integers(0, d.size, size=(reps, d.size))
+    return (float(d.mean()), *_percentile_interval(d[idx].mean(axis=1), confidence))
+
+
+def _p_improve(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """P(X > Y) + P(X = Y) / 2 over all pairs; x (..., n), y (..., m) -> (...)."""
+    gt = (x[..., :, None] > y[..., None, :]).mean(axis=(-2, -1))
+    eq = (x[..., :, None] == y[..., None, :]).mean(axis=(-2, -1))
+    return gt + 0.5 * eq
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, reps: int = 10_000, confidence: float = 0.95,
+                               seed: int = 0) -> tuple[float, float, float]:
+    """rliable's probability of improvement of X over Y (higher scores better): the share of pairs of
+    runs (one of X, one of Y) in which X's score is higher, ties counted half (the Mann-Whitney U
+    statistic over n m), with a percentile interval from resampling the runs of X and of Y separately.
+    For a lower-is-better score pass its negative.
+
+    :return: (P, low, high).
+    """
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if x.ndim != 1 or y.ndim != 1 or not x.size or not y.size:
+        raise ValueError("x and y must be non-empty 1-D arrays of scores")
+    rng = np.random.default_rng(seed)
+    xb = x[rng.integers(0, x.size, size=(reps, x.size))]
+    yb = y[rng.integers(0, y.size, size=(reps, y.size))]
+    return (float(_p_improve(x, y)), *_percentile_interval(_p_improve(xb, yb), confidence))
+
+
+def performance_profile(scores: np.ndarray, taus: np.ndarray, reps: int = 2_000, confidence: float = 0.95,
+                        seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """rliable's performance profile (run-score distribution): the share of runs whose score is above
+    each tau (higher better; pass negatives for lower-is-better scores), with a bootstrap band over runs.
+
+    :return: (share, low, high), each of shape (len(taus),).
+    """
+    s = np.asarray(scores, dtype=np.float64).reshape(-1)
+    t = np.asarray(taus, dtype=np.float64)
+    share = (s[:, None] > t[None, :]).mean(axis=0)
+    idx = np.random.default_rng(seed).integers(0, s.size, size=(reps, s.size))
+    dist = (s[idx][:, :, None] > t[None, None, :]).mean(axis=1)  # (reps, taus)
+    alpha = 100.0 * (1.0 - confidence) / 2.0
+    low, high = np.percentile(dist, [alpha, 100.0 - alpha], axis=0)
+    return share, low, high

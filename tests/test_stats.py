@@ -69,3 +69,60 @@ def test_trailing_mean_and_steps_to_threshold_hand_values():
     assert stats.steps_to_threshold(ends, np.array([0.0, 0.5, 0.5, 0.5, 0.5]), 2, 0.05, 500) == (500, False)
     # never reached: counted at the budget
     assert stats.steps_to_threshold(ends, np.full(5, 0.3), 3, 0.05, 12_345) == (12_345, False)
+
+
+def test_sustained_threshold_waits_until_every_later_window_stays_below():
+    ends = np.arange(1, 9) * 100
+    # window 2: trailing means [0.30, 0.20, 0.00, 0.10, 0.20, 0.04, 0.00, 0.02]
+    bins = np.array([0.3, 0.1, -0.1, 0.3, 0.1, -0.02, 0.02, 0.02])
+    np.testing.assert_allclose(stats.trailing_mean(bins, 2), [0.3, 0.2, 0.0, 0.1, 0.2, 0.04, 0.0, 0.02], atol=1e-12)
+    # the first dip (window ending at bin 3) is a crossing, not a sustained level: that starts at bin 6
+    assert stats.steps_to_threshold(ends, bins, 2, 0.05, 800) == (300, True)
+    assert stats.sustained_threshold(ends, bins, 2, 0.05, 800) == (600, True)
+    # above at the last window: never sustained
+    assert stats.sustained_threshold(ends, np.r_[bins[:-1], 0.5], 2, 0.05, 800) == (800, False)
+    # below from the first full window on: its end (bin 2), a lucky first bin alone does not count
+    assert stats.sustained_threshold(ends, np.zeros(8), 2, 0.05, 800) == (200, True)
+    assert stats.sustained_threshold(ends, np.r_[0.0, np.full(7, 0.3)], 2, 0.05, 800) == (800, False)
+
+
+def test_area_under_curve_is_the_per_step_mean_up_to_a_step():
+    bins = np.array([[0.4, 0.2, 0.0, 0.2], [1.0, 1.0, 1.0, 1.0]])
+    np.testing.assert_allclose(stats.area_under_curve(bins), [0.2, 1.0])
+    np.testing.assert_allclose(stats.area_under_curve(bins, 2), [0.3, 1.0])
+    assert stats.area_under_curve(bins[0], 3) == pytest.approx(0.2)
+    with pytest.raises(ValueError):
+        stats.area_under_curve(bins, 5)
+
+
+def test_paired_difference_pairs_by_seed():
+    x = np.array([0.10, 0.20, 0.30, 0.40])
+    y = np.array([0.05, 0.25, 0.20, 0.30])  # differences +0.05, -0.05, +0.10, +0.10
+    mid, lo, hi = stats.paired_difference(x, y, reps=20_000, seed=0)
+    assert mid == pytest.approx(0.05)
+    assert -0.05 <= lo < mid < hi <= 0.10
+    # a constant shift is known exactly, whatever the spread of the scores (an unpaired interval is wide)
+    mid, lo, hi = stats.paired_difference(x + 0.02, x, reps=1000)
+    assert (mid, lo, hi) == pytest.approx((0.02, 0.02, 0.02))
+    with pytest.raises(ValueError):
+        stats.paired_difference(x, y[:3])
+
+
+def test_probability_of_improvement_hand_values():
+    # pairs (x_i, y_j): x = [3, 1], y = [2, 1]: 3>2, 3>1, 1<2, 1=1 -> (1 + 1 + 0 + 0.5) / 4 = 0.625
+    p, lo, hi = stats.probability_of_improvement(np.array([3.0, 1.0]), np.array([2.0, 1.0]), reps=2000)
+    assert p == pytest.approx(0.625)
+    assert 0.0 <= lo <= p <= hi <= 1.0
+    # complementary: P(X > Y) + P(Y > X) = 1
+    q = stats.probability_of_improvement(np.array([2.0, 1.0]), np.array([3.0, 1.0]), reps=10)[0]
+    assert p + q == pytest.approx(1.0)
+    # every x above every y: 1 in every resample
+    assert stats.probability_of_improvement(np.array([5.0, 6.0, 7.0]), np.array([1.0, 2.0]), reps=500) == (1.0, 1.0, 1.0)
+
+
+def test_performance_profile_hand_values():
+    scores = np.array([0.1, 0.2, 0.3, 0.4])
+    share, lo, hi = stats.performance_profile(scores, np.array([0.0, 0.15, 0.35, 0.4]), reps=2000)
+    np.testing.assert_allclose(share, [1.0, 0.75, 0.25, 0.0])  # strictly above tau
+    assert np.all(lo <= share) and np.all(share <= hi)
+    assert lo[0] == hi[0] == 1.0 and lo[-1] == hi[-1] == 0.0

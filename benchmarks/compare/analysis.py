@@ -1,0 +1,165 @@
+"""Every number of the comparison's report, from the runs' saved data.
+
+Per group (agent, input, hyperparams) and checkpoint c, from runs whose schedules fit c:
+
+- ``trailing``: the mean of the last ``window`` steps before c, while learning;
+- ``auc``: the area under the curve up to c, normalised per step (the mean over steps 1..c);
+- ``eval``: the frozen model saved at c, deterministic and stochastic, on held-out seeds.
+
+``source`` says where a checkpoint's numbers come from: ``budget`` (c is the run's budget),
+``fitted`` (SB3: a run of its own with budget c), ``schedule-free`` (the eSMC and random: no
+schedule, so step c of the long run is a run of budget c), ``schedule-bound`` (SB3 without fitted
+runs: its schedules were set for the long budget; not a fair comparison at c).
+
+Learning speed over the budget runs: ``first_crossing`` (the first trailing window at or below the
+threshold) and ``sustained`` (the first step after which every later window stays there); runs that
+never get there count as the budget. Comparisons: paired differences over seeds and rliable's
+probability of improvement of each eSMC variant over every other group. Statistics: IQM with 95 %
+stratified-bootstrap intervals (``benchmarks/stats.py``).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+
+from benchmarks import stats, sweep
+from benchmarks.common import library_versions
+from benchmarks.compare.config import (AGENTS, ESMC_METRICS, EVAL_MODES, METRIC_SIGN, METRICS, SB3_ALGOS,
+                                       SCHEDULE_FREE, CompareArgs)
+from benchmarks.compare.runs import CompareRun, checkpoints
+
+#: the scores compared pairwise and in the profiles: (label, where in a group's per-seed values)
+SCORES = {
+    "collision_final": ("collision rate, last window", "collision_rate"),
+    "collision_auc": ("collision rate, AUC over the budget", "collision_rate"),
+    "utility_final": ("utility, last window", "utility"),
+    "utility_auc": ("utility, AUC over the budget", "utility"),
+    "eval_collision": ("frozen collision rate (deterministic) at the budget", "collision_rate"),
+}
+
+
+def _estimate(values: np.ndarray, reps: int) -> dict[str, Any]:
+    mid, lo, hi = stats.interval_estimate(values, reps=reps, seed=0)
+    return {"iqm": mid, "low": lo, "high": hi, "per_seed": [float(v) for v in values]}
+
+
+def group_key(run: CompareRun) -> tuple[str, str, str]:
+    return run.agent, run.input, run.hyperparams
+
+
+def _order(key: tuple[str, str, str]) -> tuple:
+    agent, inp, hp = key
+    return AGENTS.index(agent), hp != "zoo", inp
+
+
+def summarise(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -> dict[str, Any]:
+    """:param records: the complete runs' records (with ``"curve"``), by run."""
+    budget, bin_size, reps = args.steps, args.bin, args.bootstrap_reps
+    window = min(args.window, budget)
+    cps = checkpoints(args)
+    for value, what in [(window, "the window"), *[(c, "checkpoint") for c in cps]]:
+        if value % bin_size:
+            raise ValueError(f"{what} {value} is not a multiple of the bin of {bin_size} steps")
+    wb = window // bin_size
+    groups: dict[tuple, dict[int, dict[int, dict]]] = {}  # key -> steps -> seed -> record
+    for run, rec in records.items():
+        groups.setdefault(group_key(run), {}).setdefault(run.steps, {})[run.seed] = rec
+    out_groups = []
+    for key in sorted(groups, key=_order):
+        agent, inp, hp = key
+        by_budget = groups[key]
+        main = by_budget.get(budget, {})
+        if not main:
+            continue
+        seeds = sorted(main)
+        g: dict[str, Any] = {"agent": agent, "input": inp, "hyperparams": hp, "seeds": seeds, "checkpoints": {},
+                             "n_envs": main[seeds[0]]["n_envs"]}
+        main_curves = {m: np.stack([main[s]["curve"][m] for s in seeds]) for m in METRICS}
+        for c in cps:
+            if c == budget:
+                src, recs = "budget", main
+            elif agent in SCHEDULE_FREE:
+                src, recs = "schedule-free", main
+            elif c in by_budget and sorted(by_budget[c]) == seeds:
+                src, recs = "fitted", by_budget[c]
+            else:
+                src, recs = "schedule-bound", main
+            nb = c // bin_size
+            w = min(wb, nb)
+            curves = {m: np.stack([recs[s]["curve"][m][:nb] for s in seeds]) for m in METRICS}
+            cp = {"source": src,
+                  "trailing": {m: _estimate(curves[m][:, nb - w:nb].mean(axis=1), reps) for m in METRICS},
+                  "auc": {m: _estimate(stats.area_under_curve(curves[m], nb), reps) for m in METRICS},
+                  "eval": {mode: {m: _estimate(np.array([recs[s]["eval"][str(c)][mode][m] for s in seeds]), reps)
+                                  for m in METRICS} for mode in EVAL_MODES}}
+            g["checkpoints"][str(c)] = cp
+        ends = main[seeds[0]]["curve"]["step"]
+        for kind, fn in (("first_crossing", stats.steps_to_threshold), ("sustained", stats.sustained_threshold)):
+            hits = [fn(ends, row, wb, args.threshold, budget) for row in main_curves["collision_rate"]]
+            g[kind] = {**_estimate(np.array([h[0] for h in hits], float), reps),
+                       "reached": int(sum(h[1] for h in hits)), "runs": len(hits)}
+        g["scores"] = _scores(g, str(budget))
+        wall = {k: np.array([main[s]["wall_time_s"][k] for s in seeds]) for k in ("warmup", "learn", "eval", "total")}
+        g["wall_time_s"] = {k: float(v.mean()) for k, v in wall.items()}
+        g["wall_time_s"]["per_run"] = wall["total"].tolist()
+        g["learn_steps_per_s"] = float(np.mean([main[s]["learn_steps_per_s"] for s in seeds]))
+        g["curves"] = {"step": ends.tolist()}
+        for m in METRICS:
+            mid, lo, hi = stats.curve_interval(stats.trailing_mean(main_curves[m], wb), reps=min(reps, 1000))
+            g["curves"][m] = {"iqm": mid.tolist(), "low": lo.tolist(), "high": hi.tolist()}
+        out_groups.append(g)
+    if not out_groups:
+        raise ValueError(f"no complete runs of budget {budget:,}")
+    versions = {json.dumps(r["versions"], sort_keys=True) for r in records.values()}
+    codes = {json.dumps(r["code"], sort_keys=True) for r in records.values()}
+    return {"env_id": args.env_id, "env_kwargs": json.loads(args.env_kwargs), "budget": budget, "bin": bin_size,
+            "window": window, "checkpoints": cps, "threshold": args.threshold, "bootstrap_reps": reps,
+            "confidence": 0.95, "eval_episodes": args.eval_episodes, "eval_steps": args.eval_steps,
+            "runs": len(records), "versions": library_versions(),
+            "run_versions": [json.loads(v) for v in sorted(versions)], "code": [json.loads(c) for c in sorted(codes)],
+            "code_now": sweep.code_fingerprint(),
+            "groups": out_groups, "comparisons": compare_groups(out_groups, reps)}
+
+
+def _scores(g: dict[str, Any], last: str) -> dict[str, dict[int, float]]:
+    """Per-seed values of the compared scores (seed -> value)."""
+    cp = g["checkpoints"][last]
+    pick = {"collision_final": cp["trailing"]["collision_rate"], "collision_auc": cp["auc"]["collision_rate"],
+            "utility_final": cp["trailing"]["utility"], "utility_auc": cp["auc"]["utility"],
+            "eval_collision": cp["eval"]["deterministic"]["collision_rate"]}
+    return {k: dict(zip(g["seeds"], e["per_seed"])) for k, e in pick.items()}
+
+
+def label(g: dict[str, Any]) -> str:
+    if g["agent"] in SB3_ALGOS:
+        return f"{g['agent']} {g['input']} {g['hyperparams']}"
+    return g["agent"]
+
+
+def compare_groups(groups: list[dict[str, Any]], reps: int) -> list[dict[str, Any]]:
+    """Each eSMC variant against every other group, on each score: the paired difference (eSMC minus
+    other, over the seeds both have) and the probability that the eSMC is better (signed per score)."""
+    out = []
+    for a in (g for g in groups if g["agent"] in ESMC_METRICS):
+        for b in groups:
+            if b is a:
+                continue
+            row: dict[str, Any] = {"esmc": label(a), "other": label(b), "scores": {}}
+            for key, (_, metric) in SCORES.items():
+                xa, xb = a["scores"][key], b["scores"][key]
+                common = sorted(set(xa) & set(xb))
+                if not common:
+                    continue
+                x, y = np.array([xa[s] for s in common]), np.array([xb[s] for s in common])
+                d = stats.paired_difference(x, y, reps=reps, seed=0)
+                sign = METRIC_SIGN[metric]
+                p = stats.probability_of_improvement(sign * np.array(list(xa.values())),
+                                                     sign * np.array(list(xb.values())), reps=reps, seed=0)
+                row["scores"][key] = {"difference": {"mean": d[0], "low": d[1], "high": d[2]},
+                                      "pairs": len(common),
+                                      "p_improvement": {"p": p[0], "low": p[1], "high": p[2]}}
+            out.append(row)
+    return out

@@ -1,0 +1,280 @@
+"""The sweep runner of ``benchmarks.paper`` and ``benchmarks.compare``: run specs, resumable data, the
+code hash, and the backends that execute the runs (a local process pool, or Ray).
+
+A *run* is a frozen dataclass that knows everything its result depends on (:class:`Run`). Its files
+live in ``<out>/runs/``: ``<name>.json`` (the record, written last, so it marks the run complete) and
+the files the run lists in :meth:`Run.outputs`. A run is complete, and a rerun skips it, when its
+record says ``complete``, holds the same ``config()``, was made by the same code (:func:`code_fingerprint`)
+and all its files are there (:func:`load_record`); anything else is run again.
+
+Backends (:func:`execute`):
+
+- ``"process"`` (the default): ``jobs`` runs at a time in spawned processes (one BLAS thread each),
+  or inline for ``jobs=1``; each run writes its files into ``<out>/runs`` itself.
+- ``"ray"`` (``pip install "robotino-esmc[cluster]"``): each run is a Ray task with one CPU, on a
+  local Ray of ``jobs`` CPUs or, with ``address``, on an existing cluster. A task runs in a temporary
+  folder of its worker and returns its files, which the driver writes into ``<out>/runs`` (the
+  ``--out`` layout needs no shared file system); the files a run reads (Fig. 7's trained agent) go to
+  the task with it. A task whose worker dies (killed, out of memory, node lost) is retried
+  ``retries`` times; an exception inside a run is a bug and is not retried. The workers import
+  ``benchmarks``, ``esmc_agent`` and ``robotino_env``: install the project on every node, or pass a
+  Ray ``runtime_env`` that ships it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import multiprocessing
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+from benchmarks.common import atomic_write
+
+BACKENDS = ("process", "ray")
+#: the packages whose code a run's result depends on (hashed into every record)
+CODE_PACKAGES = ("esmc_agent", "robotino_env")
+
+
+@runtime_checkable
+class Run(Protocol):
+    """What the runner needs of a run (a frozen, picklable dataclass)."""
+
+    @property
+    def name(self) -> str:
+        """Unique in its ``--out``; the stem of its files."""
+
+    def config(self) -> dict[str, Any]:
+        """Everything the result depends on, as plain JSON data (a changed config reruns the run)."""
+
+    def outputs(self) -> dict[str, str]:
+        """Its files besides ``<name>.json``, as {role: file name in runs/}."""
+
+    def execute(self, out: Path, progress: int | None = None) -> dict[str, Any]:
+        """Run it; write :meth:`outputs` into ``out/runs``, then the record ``<name>.json`` (with
+        ``"complete": True``, ``"config"`` and ``"code"``); return the record. ``progress``: the
+        screen line of a per-run progress bar, or None for none."""
+
+
+def code_fingerprint() -> dict[str, dict[str, str]]:
+    """Where the agent's and the env's code was imported from, and a SHA-256 over all their .py files
+    (subpackages included): the resume check and the figures' warning when runs mix code versions."""
+    out = {}
+    for name in CODE_PACKAGES:
+        root = Path(importlib.import_module(name).__file__).parent
+        h = hashlib.sha256()
+        for f in sorted(root.rglob("*.py")):
+            h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
+        out[name] = {"path": str(root), "sha256": h.hexdigest()[:16]}
+    return out
+
+
+def same_code(record: dict[str, Any], code: dict[str, dict[str, str]] | None = None) -> bool:
+    """Whether a record was made by the code imported now (or by ``code``)."""
+    code = code_fingerprint() if code is None else code
+    made_by = {k: v.get("sha256") for k, v in (record.get("code") or {}).items()}
+    return made_by == {k: v["sha256"] for k, v in code.items()}
+
+
+def record_path(run: Run, out: Path) -> Path:
+    return Path(out) / "runs" / f"{run.name}.json"
+
+
+def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = None,
+                data_only: Sequence[str] | None = None) -> dict[str, Any] | None:
+    """The run's record if it is complete: same config, same code, every file there; else None.
+
+    A run class may add a check of its own files (``run.check(record, out) -> bool``, e.g. row counts).
+
+    :param data_only: for reports from saved data (``--replot``): the roles of :meth:`Run.outputs` that
+        must be there (e.g. the curve, not the models); the code may differ (the report names every
+        code version its runs were made by). None: everything, and the same code (resume).
+    """
+    try:
+        record = json.loads(record_path(run, out).read_text())
+    except (OSError, ValueError):
+        return None
+    if not record.get("complete") or record.get("config") != run.config():
+        return None
+    if data_only is None and not same_code(record, code):
+        return None
+    runs = Path(out) / "runs"
+    need = run.outputs() if data_only is None else {k: v for k, v in run.outputs().items() if k in data_only}
+    if not all((runs / f).exists() for f in need.values()):
+        return None
+    check = getattr(run, "check", None)
+    if check is not None and not check(record, Path(out)):
+        return None
+    return record
+
+
+# ------------------------------------------------------------------------------------ executing
+def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "process", address: str | None = None,
+            progress: bool = True, retries: int = 3, runtime_env: dict[str, Any] | None = None,
+            describe: Callable[[dict[str, Any]], str] | None = None) -> dict[str, float]:
+    """Run what is not complete yet, phase by phase (``run.phase``, default 0: a run of phase 1 may read
+    the files of phase-0 runs, as Fig. 7's failure run reads its trained agent).
+
+    :param jobs: runs at a time (process pool), or the CPUs of a local Ray.
+    :param backend: ``"process"`` or ``"ray"``. :param address: Ray cluster to join (``"auto"``, or
+        ``"ray://host:10001"``); None starts a local Ray with ``jobs`` CPUs.
+    :param progress: an overall bar, and a bar per run where the backend can show one (process pool).
+    :param retries: Ray: how often a task whose worker died is tried again.
+    :param describe: the log line of a finished run's record.
+    :return: wall seconds spent per phase; raises ``SystemExit`` naming the failed runs (the complete
+        ones are saved and skipped on a rerun).
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if jobs < 1:
+        raise ValueError(f"jobs must be at least 1, got {jobs}")
+    out = Path(out)
+    runs = list(dict.fromkeys(runs))
+    code = code_fingerprint()
+    todo = [r for r in runs if load_record(r, out, code) is None]
+    print(f"{len(runs)} runs: {len(runs) - len(todo)} complete (skipped), {len(todo)} to run, "
+          f"{jobs} job(s), backend {backend}; output in {out}", flush=True)
+    spent: dict[str, float] = {}
+    failures: list[tuple[str, BaseException]] = []
+    phases = sorted({getattr(r, "phase", 0) for r in todo})
+    for phase in phases:
+        batch = [r for r in todo if getattr(r, "phase", 0) == phase]
+        failed = {name for name, _ in failures}
+        blocked = [r for r in batch if set(getattr(r, "depends_on", lambda: [])()) & failed]
+        for r in blocked:
+            failures.append((r.name, RuntimeError("a run it depends on failed")))
+        batch = [r for r in batch if r not in blocked]
+        t0 = time.perf_counter()
+        if backend == "ray":
+            _execute_ray(batch, out, jobs, address, progress, retries, runtime_env, failures, describe)
+        else:
+            _execute_pool(batch, out, jobs, progress, failures, describe)
+        spent[f"phase{phase}" if len(phases) > 1 or phase else "runs"] = time.perf_counter() - t0
+    if failures:
+        raise SystemExit(f"{len(failures)} run(s) failed: {', '.join(n for n, _ in failures)}; the complete ones "
+                         "are saved and are skipped on a rerun")
+    return spent
+
+
+def _reporter(failures: list, describe: Callable | None):
+    from tqdm.auto import tqdm
+
+    def report(run: Run, rec: dict | None, err: BaseException | None) -> None:
+        if err is not None:
+            failures.append((run.name, err))
+            tqdm.write(f"{run.name}: FAILED: {err!r}")
+        else:
+            tqdm.write(f"{run.name}: {describe(rec) if describe else 'done'}")
+
+    return report
+
+
+_SLOT = None
+
+
+def _init_worker(counter) -> None:
+    """Process-pool initializer: one core per run, and a screen line for this worker's progress bars."""
+    global _SLOT
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    with counter.get_lock():
+        counter.value += 1
+        _SLOT = counter.value
+
+
+def _pool_task(run: Run, out: str, progress: bool) -> dict[str, Any]:
+    return run.execute(Path(out), _SLOT if progress else None)
+
+
+def _execute_pool(batch: list[Run], out: Path, jobs: int, progress: bool, failures: list,
+                  describe: Callable | None) -> None:
+    from tqdm.auto import tqdm
+
+    report = _reporter(failures, describe)
+    overall = tqdm(total=len(batch), desc="runs", unit="run", disable=not progress or None, position=0)
+    if jobs > 1 and len(batch) > 1:
+        ctx = multiprocessing.get_context("spawn")
+        counter = ctx.Value("i", 0)
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(counter,)) as pool:
+            futures = {pool.submit(_pool_task, r, str(out), progress): r for r in batch}
+            for fut in as_completed(futures):
+                err = fut.exception()
+                report(futures[fut], None if err else fut.result(), err)
+                overall.update(1)
+    else:
+        for r in batch:
+            try:
+                report(r, r.execute(out, 1 if progress else None), None)
+            except Exception as err:  # keep the others; the failed one reruns next time
+                report(r, None, err)
+            overall.update(1)
+    overall.close()
+
+
+# ------------------------------------------------------------------------------------------ Ray
+def _ray_task(run: Run, inputs: dict[str, bytes]) -> dict[str, bytes]:
+    """One run in a temporary folder of the worker: its input files in, its files (record last) out."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    with tempfile.TemporaryDirectory(prefix="sweep-") as tmp:
+        runs = Path(tmp) / "runs"
+        runs.mkdir()
+        for name, data in inputs.items():
+            (runs / name).write_bytes(data)
+        run.execute(Path(tmp), None)
+        names = list(run.outputs().values()) + [f"{run.name}.json"]
+        return {n: (runs / n).read_bytes() for n in names}
+
+
+def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, progress: bool, retries: int,
+                 runtime_env: dict[str, Any] | None, failures: list, describe: Callable | None) -> None:
+    try:
+        import ray
+    except ImportError as err:
+        raise SystemExit('--backend ray needs Ray: pip install "robotino-esmc[cluster]" (or pip install ray)') from err
+    from tqdm.auto import tqdm
+
+    started = not ray.is_initialized()
+    if started:
+        kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": True}
+        if runtime_env:
+            kw["runtime_env"] = runtime_env
+        if address:
+            ray.init(address=address, **kw)
+        else:
+            ray.init(num_cpus=jobs, **kw)
+    report = _reporter(failures, describe)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=False)(_ray_task)
+        runs_dir = out / "runs"
+        pending = {}
+        for r in batch:
+            needs = getattr(r, "inputs", lambda: [])()
+            pending[task.remote(r, {n: (runs_dir / n).read_bytes() for n in needs})] = r
+        overall = tqdm(total=len(batch), desc="runs (ray)", unit="run", disable=not progress or None)
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            ref = ready[0]
+            r = pending.pop(ref)
+            try:
+                files = ray.get(ref)
+            except Exception as err:  # the run raised, or its worker died more than `retries` times
+                report(r, None, err)
+            else:
+                record = files.pop(f"{r.name}.json")
+                for name, data in files.items():
+                    atomic_write(runs_dir / name, lambda p, d=data: p.write_bytes(d))
+                atomic_write(runs_dir / f"{r.name}.json", lambda p: p.write_bytes(record))  # last: complete
+                report(r, json.loads(record), None)
+            overall.update(1)
+        overall.close()
+    finally:
+        if started:
+            ray.shutdown()

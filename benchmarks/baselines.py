@@ -150,6 +150,7 @@ def load_hyperparams(algo: str, which: str, env_id: str = "RobotinoBox-v1",
         params.update(blocks[env_id] or {})
     elif which != "default":
         raise ValueError(f"hyperparams must be 'zoo' or 'default', got {which!r}")
+    params.pop("n_timesteps", None)  # the RL Zoo's budget; the comparison's comes from --steps
     return params
 
 

@@ -155,7 +155,7 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
             _execute_ray(batch, out, jobs, address, progress, retries, runtime_env, failures, describe)
         else:
             _execute_pool(batch, out, jobs, progress, failures, describe)
-        spent[f"phase{phase}" if len(phases) > 1 or phase else "runs"] = time.perf_counter() - t0
+        spent[f"phase{phase}"] = time.perf_counter() - t0
     if failures:
         raise SystemExit(f"{len(failures)} run(s) failed: {', '.join(n for n, _ in failures)}; the complete ones "
                          "are saved and are skipped on a rerun")

@@ -1,4 +1,5 @@
-"""python -m benchmarks.compare: the --quick smoke run end to end, resume, replot, parallel jobs, seeding."""
+"""python -m benchmarks.compare: the --quick smoke run end to end, fair checkpoints, resume with the code
+hash, replot that never changes a number, saved models evaluated again, parallel jobs, seeding."""
 
 import csv
 import json
@@ -9,130 +10,205 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks import compare
+from benchmarks import compare, sweep
+from benchmarks.compare.config import EVAL_MODES
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPECTED_ROWS = [("esmc", "plain", "paper"), ("esmc-euclidean", "plain", "paper"), ("esmc-exact", "plain", "paper")] + [
+GROUPS = [("esmc", "plain", "paper"), ("esmc-euclidean", "plain", "paper"), ("esmc-exact", "plain", "paper")] + [
     (algo, inp, hp) for algo in ("ppo", "dqn") for hp in ("zoo", "default") for inp in ("plain", "stack")
 ] + [("random", "plain", "none")]
 QUICK = compare.QUICK
+BUDGET, CP = QUICK["steps"], QUICK["checkpoints"][0]
+SMALL = ["--steps", "64", "--bin", "16", "--window", "32", "--checkpoints", "32", "--seeds", "2", "--eval-episodes", "2",
+         "--eval-steps", "8", "--bootstrap-reps", "200", "--no-progress"]
 
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare") / "quick"
     proc = subprocess.run([sys.executable, "-m", "benchmarks.compare", "--quick", "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out, proc.stdout
 
 
-def test_quick_writes_table_figure_runs_and_versions(quick_run):
+def _name(agent, inp, hp, seed, steps, env="RobotinoBox-v1"):
+    return f"{env}__{agent}__{inp}__{hp}__seed{seed}__{steps}"
+
+
+def test_quick_writes_tables_figures_runs_models_and_settings(quick_run):
     out, stdout = quick_run
     md = (out / "results.md").read_text()
-    for agent, inp, hp in EXPECTED_ROWS:
-        assert md.count(f"| {agent} | {inp} | {hp} |") == 2, (agent, inp, hp)  # both tables
-        assert any(line.split()[:3] == [agent, inp, hp] for line in stdout.splitlines())  # printed table
-    assert f"collision @{QUICK['steps']}" in md and "[" in md
-    assert (out / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    versions = json.loads((out / "versions.json").read_text())
-    assert {"python", "mujoco", "gymnasium", "stable-baselines3", "torch"} <= set(versions)
+    for agent, inp, hp in GROUPS:
+        # a row in each checkpoint's table and in the learning-speed table
+        assert sum(line.startswith(f"| {agent} | {inp} | {hp} |") for line in md.splitlines()) == 3, (agent, inp, hp)
+    for head in (f"## Checkpoint {CP} steps", f"## Checkpoint {BUDGET} steps", "sustained", "## eSMC against every other row"):
+        assert head in md
+    for png in ("curves.png", "profile.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    settings = json.loads((out / "sweep.json").read_text())["settings"]
+    assert settings["window"] == QUICK["window"] and settings["checkpoints"] == [CP]
 
-    csvs = sorted((out / "runs").glob("*.csv"))
-    assert len(csvs) == len(EXPECTED_ROWS) * QUICK["seeds"]
-    name = "RobotinoBox-v1__ppo__stack__zoo__seed1"
-    assert (out / "runs" / f"{name}.csv").exists() and (out / "runs" / f"{name}.json").exists()
-    for path in csvs:
-        with open(path) as f:
+    runs = out / "runs"
+    n_main, n_fitted = len(GROUPS) * QUICK["seeds"], 8 * QUICK["seeds"]  # SB3: a run of the checkpoint's budget
+    assert len(list(runs.glob("*.csv"))) == n_main + n_fitted
+    for path in runs.glob("*.json"):
+        record = json.loads(path.read_text())
+        cfg = record["config"]
+        with open(runs / record["files"]["csv"]) as f:
             rows = list(csv.reader(f))
         assert rows[0] == ["step", "collision_rate", "motor_current", "utility"]
         data = np.array(rows[1:], float)
-        n_bins = QUICK["steps"] // QUICK["bin"]
-        np.testing.assert_array_equal(data[:, 0], np.arange(1, n_bins + 1) * QUICK["bin"])
-        assert np.all((data[:, 1] >= 0) & (data[:, 1] <= 1))
-        assert np.all((data[:, 2] >= 0) & (data[:, 2] <= 2))
+        np.testing.assert_array_equal(data[:, 0], np.arange(1, cfg["steps"] // cfg["bin"] + 1) * cfg["bin"])
+        assert np.all((data[:, 1] >= 0) & (data[:, 1] <= 1)) and np.all((data[:, 2] >= 0) & (data[:, 2] <= 2))
         assert np.all((data[:, 3] >= -3.8) & (data[:, 3] <= 0))
-        record = json.loads(path.with_suffix(".json").read_text())
-        assert record["complete"] and record["eval"]["steps"] == QUICK["eval_steps"] * QUICK["eval_episodes"]
-        assert record["extra"].get("sb3_num_timesteps", QUICK["steps"]) == QUICK["steps"]  # budget exact
-    ppo_zoo = json.loads((out / "runs" / f"{name}.json").read_text())
-    assert ppo_zoo["n_envs"] == 8 and ppo_zoo["config"]["agent_params"]["n_steps"] == 32
+        assert record["extra"].get("sb3_num_timesteps", cfg["steps"]) == cfg["steps"]  # the budget exactly
+        assert cfg["eval_at"] == ([CP, BUDGET] if cfg["steps"] == BUDGET else [cfg["steps"]])
+        assert record["code"] == sweep.code_fingerprint()
+        for c in cfg["eval_at"]:
+            ev = record["eval"][str(c)]
+            assert ev["seeds"] == [1_000_000 + 1000 * cfg["seed"] + e for e in range(QUICK["eval_episodes"])]
+            for mode in EVAL_MODES:
+                assert ev[mode]["steps"] == QUICK["eval_steps"] * QUICK["eval_episodes"]
+            if cfg["agent"] != "random":
+                assert (runs / f"{path.stem}.model{c}.zip").stat().st_size > 0
+        assert record["wall_time_s"]["warmup"] >= 0 and record["wall_time_s"]["learn"] > 0
+    ppo = json.loads((runs / f"{_name('ppo', 'stack', 'zoo', 1, BUDGET)}.json").read_text())
+    assert ppo["n_envs"] == 8 and ppo["config"]["agent_params"]["n_steps"] == 32
 
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["checkpoints"] == [QUICK["steps"]]  # 1,200 and 9,600 clipped to the budget
+    assert summary["checkpoints"] == [CP, BUDGET]
     for g in summary["groups"]:
-        e = g["checkpoints"][str(QUICK["steps"])]["collision_rate"]
+        sources = {c: g["checkpoints"][str(c)]["source"] for c in (CP, BUDGET)}
+        early = "fitted" if g["agent"] in ("ppo", "dqn") else "schedule-free"
+        assert sources == {CP: early, BUDGET: "budget"}, g["agent"]
+        e = g["checkpoints"][str(BUDGET)]["trailing"]["collision_rate"]
         assert e["low"] <= e["iqm"] <= e["high"]
-        assert g["steps_to_threshold"]["runs"] == QUICK["seeds"]
+        assert g["sustained"]["runs"] == QUICK["seeds"] and g["sustained"]["iqm"] >= g["first_crossing"]["iqm"]
+    rows = {(r["esmc"], r["other"]) for r in summary["comparisons"]}
+    assert ("esmc", "esmc-euclidean") in rows and ("esmc", "ppo plain zoo") in rows and len(rows) == 3 * (len(GROUPS) - 1)
 
 
-def test_rerun_skips_complete_runs_and_redoes_a_missing_one(quick_run, capsys):
+def test_every_agent_starts_from_the_same_pose(quick_run):
+    """DQN-zoo does not learn before step 1,000 and acts with its action space's seeded draws, as the
+    random agent does: on the same first pose their curves are the same, bin for bin."""
+    runs = quick_run[0] / "runs"
+    for seed in range(QUICK["seeds"]):
+        rnd = np.loadtxt(runs / f"{_name('random', 'plain', 'none', seed, BUDGET)}.csv", delimiter=",", skiprows=1)
+        dqn = np.loadtxt(runs / f"{_name('dqn', 'plain', 'zoo', seed, BUDGET)}.csv", delimiter=",", skiprows=1)
+        np.testing.assert_array_equal(dqn, rnd)
+
+
+def test_first_reset_of_sb3_envs_uses_the_run_seed():
+    from benchmarks.baselines import load_hyperparams, make_env, make_sb3
+
+    model, n_envs = make_sb3("ppo", load_hyperparams("ppo", "zoo"), "RobotinoBox-v1", "plain", seed=3)
+    obs = model.env.reset()  # what learn() does first
+    for i in (0, 1, 7):
+        expected, _ = make_env("RobotinoBox-v1", "plain").reset(seed=3 + 1000 * i)
+        np.testing.assert_array_equal(obs[i], expected)
+
+
+def test_rerun_skips_complete_runs_and_redoes_missing_or_other_code(quick_run, capsys):
     out, _ = quick_run
     runs = out / "runs"
+    n = len(GROUPS) * QUICK["seeds"] + 8 * QUICK["seeds"]
     before = {p.name: p.stat().st_mtime_ns for p in runs.iterdir()}
-    compare.main(["--quick", "--out", str(out)])
-    n = len(EXPECTED_ROWS) * QUICK["seeds"]
-    assert f"{n} complete (skipped), 0 to run" in capsys.readouterr().out
+    compare.main(["--quick", "--out", str(out), "--no-progress"])
+    assert f"{n} runs: {n} complete (skipped), 0 to run" in capsys.readouterr().out
     assert {p.name: p.stat().st_mtime_ns for p in runs.iterdir()} == before
-    (runs / "RobotinoBox-v1__random__plain__none__seed0.json").unlink()  # an interrupted run
-    compare.main(["--quick", "--out", str(out)])
-    assert f"{n - 1} complete (skipped), 1 to run" in capsys.readouterr().out
+    gone = _name("random", "plain", "none", 0, BUDGET)
+    (runs / f"{gone}.json").unlink()  # an interrupted run
+    stale = runs / f"{_name('esmc', 'plain', 'paper', 1, BUDGET)}.json"
+    record = json.loads(stale.read_text())
+    record["code"]["esmc_agent"]["sha256"] = "0" * 16  # made by other code
+    stale.write_text(json.dumps(record))
+    compare.main(["--quick", "--out", str(out), "--no-progress"])
+    assert f"{n - 2} complete (skipped), 2 to run" in capsys.readouterr().out
     after = {p.name: p.stat().st_mtime_ns for p in runs.iterdir()}
     changed = {k for k in after if after[k] != before.get(k)}
-    assert changed == {"RobotinoBox-v1__random__plain__none__seed0.json", "RobotinoBox-v1__random__plain__none__seed0.csv"}
+    assert {k.split(".")[0] for k in changed} == {gone, stale.stem}
 
 
-def test_replot_from_saved_data(quick_run, capsys):
+def test_replot_reuses_the_stored_settings_and_changes_no_number(quick_run, capsys):
     out, _ = quick_run
-    png = out / "curves.png"
-    png.unlink()
-    summary = compare.main(["--replot", "--out", str(out), "--threshold", "0.5"])
-    assert "to run" not in capsys.readouterr().out  # nothing was run
-    assert png.exists() and summary["threshold"] == 0.5
-    assert "collision rate <= 0.5" in (out / "results.md").read_text()
-    # a threshold above every run's collision rate is reached at the first full window
-    assert all(g["steps_to_threshold"]["reached"] == len(g["seeds"]) for g in summary["groups"]
-               if max(g["checkpoints"][str(QUICK["steps"])]["collision_rate"]["per_seed"]) < 0.4)
+    before = json.loads((out / "summary.json").read_text())
+    (out / "curves.png").unlink()
+    after = compare.main(["--replot", "--out", str(out)])  # no --quick: the settings come from sweep.json
+    assert "to run" not in capsys.readouterr().out
+    assert (out / "curves.png").exists()
+    for key in ("groups", "comparisons", "checkpoints", "window", "threshold"):
+        assert json.loads(json.dumps(after[key])) == before[key], key
+    with pytest.raises(SystemExit):
+        compare.main(["--replot", "--out", str(out), "--window", "40"])
+    assert "never changes a number" in capsys.readouterr().err
 
 
-def test_parallel_jobs_match_the_inline_runs(tmp_path):
-    argv = ["--agents", "esmc", "random", "--steps", "64", "--bin", "16", "--window", "32", "--seeds", "2",
-            "--eval-steps", "16", "--bootstrap-reps", "200"]
+def test_parallel_jobs_match_inline_and_saved_models_evaluate_again(tmp_path, capsys):
+    argv = ["--agents", "esmc", "random", "dqn", "--hp-sets", "default", "--inputs", "plain"] + SMALL
     compare.main(argv + ["--out", str(tmp_path / "inline")])
     compare.main(argv + ["--out", str(tmp_path / "jobs"), "--jobs", "2"])  # spawn-context process pool
     inline = sorted((tmp_path / "inline" / "runs").glob("*.csv"))
-    assert len(inline) == 4
+    assert len(inline) == 8  # 3 agents x 2 seeds, and DQN's runs of the checkpoint's budget
     for path in inline:
         assert path.read_text() == (tmp_path / "jobs" / "runs" / path.name).read_text(), path.name  # seeded
-    job = json.loads((tmp_path / "jobs" / "runs" / "RobotinoBox-v1__esmc__plain__paper__seed1.json").read_text())
-    assert job["jobs"] == 2
+        a = json.loads(path.with_suffix(".json").read_text())["eval"]
+        b = json.loads((tmp_path / "jobs" / "runs" / path.with_suffix(".json").name).read_text())["eval"]
+        assert a == b
+    res = compare.main(["--evaluate", str(tmp_path / "jobs")])
+    assert res["differ"] == [] and res["missing"] == [] and res["matches_stored"] == 2 * 2 + 2 * 2 + 2 * 1 + 2 * 2
+    assert (tmp_path / "jobs" / "evaluation-2x8.json").exists()
+    more = compare.main(["--evaluate", str(tmp_path / "jobs"), "--eval-episodes", "3"])
+    assert more["episodes"] == 3 and more["matches_stored"] == 0
+    ev = more["evaluations"][_name("esmc", "plain", "paper", 0, 64)]["64"]
+    assert ev["deterministic"]["episodes"] == 3 and ev["seeds"] == [1_000_000, 1_000_001, 1_000_002]
 
 
 @pytest.mark.parametrize("agent, inp, hp", [("ppo", "stack", "zoo"), ("dqn", "plain", "default")])
 def test_sb3_runs_are_reproducible(tmp_path, agent, inp, hp):
-    spec = compare.RunSpec("RobotinoBox-v0", agent, inp, hp, seed=3, steps=272, bin=16, eval_episodes=1,
-                           eval_steps=8, eval_deterministic=True, history=3)
-    a = compare.run_one(spec, str(tmp_path / "a"))
-    b = compare.run_one(spec, str(tmp_path / "b"))
-    name = f"{spec.name}.csv"
+    run = compare.CompareRun("RobotinoBox-v0", agent, inp, hp, seed=3, steps=272, bin=16, eval_at=(136, 272),
+                             eval_episodes=1, eval_steps=8, history=3)
+    a = compare.run_one(run, tmp_path / "a")
+    b = compare.run_one(run, tmp_path / "b")
+    name = f"{run.name}.csv"
     assert (tmp_path / "a" / "runs" / name).read_text() == (tmp_path / "b" / "runs" / name).read_text()
-    assert a["eval"]["utility"] == b["eval"]["utility"]
+    assert a["eval"] == b["eval"]
 
 
-def test_bad_arguments():
-    with pytest.raises(SystemExit):
-        compare.parse_args(["--agents", "sac"])
-    with pytest.raises(SystemExit):
-        compare.parse_args(["--steps", "150", "--bin", "100"])
+def test_hyperparameter_file_env_kwargs_and_env_version(tmp_path):
+    text = (ROOT / "benchmarks" / "hyperparams" / "ppo.yml").read_text().replace("n_steps: 2048", "n_steps: 16")
+    mine = tmp_path / "mine.yml"
+    mine.write_text(text)
+    argv = ["--agents", "ppo", "random", "--hp-sets", "default", "--inputs", "plain", "--seeds", "1", "--steps", "32",
+            "--bin", "16", "--window", "16", "--checkpoints", "16", "--eval-episodes", "1", "--eval-steps", "4",
+            "--bootstrap-reps", "100", "--no-progress", "--no-fitted"]
+    out = tmp_path / "out"
+    compare.main(argv + ["--hyperparams", f"ppo={mine}", "--env", "RobotinoBox-v0", "--env-kwargs",
+                         '{"arena_size": [3.0, 1.8]}', "--out", str(out)])
+    (ppo,) = (out / "runs").glob("RobotinoBox-v0-*__ppo__*.json")
+    record = json.loads(ppo.read_text())
+    assert record["config"]["agent_params"]["n_steps"] == 16
+    assert record["config"]["env_kwargs"] == {"arena_size": [3.0, 1.8]} and record["config"]["env_id"] == "RobotinoBox-v0"
+    summary = json.loads((out / "summary.json").read_text())
+    ppo_group = next(g for g in summary["groups"] if g["agent"] == "ppo")
+    assert ppo_group["checkpoints"]["16"]["source"] == "schedule-bound"  # --no-fitted
+
+
+def test_bad_arguments(capsys):
+    for argv, says in [(["--agents", "sac"], "unknown agent"),
+                       (["--steps", "150", "--bin", "100"], "multiple of --bin"),
+                       (["--hyperparams", "zoo"], "--hp-sets"),
+                       (["--hyperparams", "/no/such/ppo.yml"], "no such file"),
+                       (["--hyperparams", "x.yml"], "ppo=FILE"),
+                       (["--env-kwargs", "{bad"], "not JSON"),
+                       (["--env-kwargs", '{"arena_sise": [1, 1]}'], "does not make"),
+                       (["--address", "auto"], "--backend ray"),
+                       (["--threshold", "1.5"], "between 0 and 1"),
+                       (["--env", "RobotinoBox-v9"], "not a registered Gymnasium env"),
+                       (["--quick", "--steps", "100"], "multiples of ppo's n_envs = 8")]:
+        with pytest.raises(SystemExit):
+            compare.parse_args(argv)
+        assert says in capsys.readouterr().err, argv
     args = compare.parse_args(["--quick", "--seeds", "3", "--agents", "esmc,ppo"])
     assert args.seeds == 3 and args.steps == QUICK["steps"] and args.agents == ("esmc", "ppo")
-
-
-def test_env_option_picks_the_version_and_refuses_unknown_ids(tmp_path, capsys):
-    argv = ["--agents", "random", "--steps", "32", "--bin", "16", "--window", "16", "--seeds", "1",
-            "--eval-steps", "8", "--bootstrap-reps", "200"]
-    compare.main(argv + ["--env", "RobotinoBox-v0", "--out", str(tmp_path)])
-    assert (tmp_path / "runs" / "RobotinoBox-v0__random__plain__none__seed0.csv").exists()
-    with pytest.raises(SystemExit):
-        compare.main(argv + ["--env", "RobotinoBox-v9", "--out", str(tmp_path)])
-    assert "not a registered Gymnasium env" in capsys.readouterr().err
+    assert compare.CompareArgs().seeds == 10  # the default full run

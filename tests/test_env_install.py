@@ -31,3 +31,30 @@ def test_wheel_contains_assets_and_env_runs_from_it(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_wheel_carries_the_agent_and_the_benchmarks_which_run_from_any_directory(tmp_path):
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path), str(ROOT)],
+        check=True,
+    )
+    (wheel,) = tmp_path.glob("robotino_esmc-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for f in ("esmc_agent/compiled/__init__.py", "esmc_agent/reference.py", "benchmarks/sweep.py",
+              "benchmarks/compare/cli.py", "benchmarks/paper/cli.py", "benchmarks/hyperparams/ppo.yml",
+              "benchmarks/hyperparams/dqn.yml"):
+        assert f in names, f
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["PYTHONPATH"] = str(site)
+    argv = [sys.executable, "-m", "benchmarks.compare", "--agents", "random", "ppo", "--hp-sets", "default",
+            "--inputs", "plain", "--steps", "32", "--bin", "16", "--window", "16", "--checkpoints", "16", "--seeds", "1",
+            "--eval-episodes", "1", "--eval-steps", "8", "--bootstrap-reps", "100", "--out", "out"]
+    run = subprocess.run(argv, cwd=elsewhere, env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    assert (elsewhere / "out" / "results.md").exists()
+    record = (elsewhere / "out" / "runs" / "RobotinoBox-v1__ppo__plain__default__seed0__32.json").read_text()
+    assert str(site / "esmc_agent") in record  # the code hash names the wheel's code, not the checkout's

@@ -1,7 +1,8 @@
 # Stable-Baselines3 DQN on RobotinoBox-v0, in the RL Baselines3 Zoo layout (hyperparams/dqn.yml).
-# `python -m benchmarks.compare --hyperparams default` uses the `default` block alone;
-# `--hyperparams zoo` uses `default` updated by the block of the env (RobotinoBox-v0, RobotinoBox-v1).
-# Not in the files: the budget (`n_timesteps` in the Zoo) comes from `--steps`; exploration_fraction
+# `python -m benchmarks.compare --hp-sets default` uses the `default` block alone;
+# `--hp-sets zoo` uses `default` updated by the block of the env (RobotinoBox-v0, RobotinoBox-v1).
+# The env blocks are whole RL Zoo blocks (policy, n_timesteps) for `python -m rl_zoo3.train`;
+# benchmarks.compare ignores n_timesteps: its budget comes from `--steps`, and exploration_fraction
 # is a share of it. No observation normalisation (as the Zoo's CartPole).
 
 # Default, not tuned: SB3's own defaults (DQN.__init__ of stable-baselines3 2.x, the MlpPolicy's
@@ -27,6 +28,8 @@ default:
 # Almost tuned, and for CartPole-v1, not for this env: the RL Zoo's "# Almost Tuned" CartPole-v1
 # block (DLR-RM/rl-baselines3-zoo, hyperparams/dqn.yml; n_timesteps 5e4 there).
 RobotinoBox-v0: &zoo
+  policy: MlpPolicy
+  n_timesteps: !!float 5e4
   learning_rate: !!float 2.3e-3
   batch_size: 64
   buffer_size: 100000

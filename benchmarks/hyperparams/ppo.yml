@@ -1,8 +1,10 @@
 # Stable-Baselines3 PPO on RobotinoBox-v0, in the RL Baselines3 Zoo layout (hyperparams/ppo.yml).
-# `python -m benchmarks.compare --hyperparams default` uses the `default` block alone;
-# `--hyperparams zoo` uses `default` updated by the block of the env (RobotinoBox-v0, RobotinoBox-v1).
-# Not in the files: the budget (`n_timesteps` in the Zoo) comes from `--steps`; every step of every
-# one of the n_envs parallel envs counts in it. No observation normalisation (as the Zoo's CartPole).
+# `python -m benchmarks.compare --hp-sets default` uses the `default` block alone;
+# `--hp-sets zoo` uses `default` updated by the block of the env (RobotinoBox-v0, RobotinoBox-v1).
+# The env blocks are whole RL Zoo blocks (policy, n_timesteps), so the Zoo's own trainer reads them:
+#   python -m rl_zoo3.train --algo ppo --env RobotinoBox-v1 --gym-packages robotino_env -conf benchmarks/hyperparams/ppo.yml
+# benchmarks.compare ignores n_timesteps: its budget comes from `--steps`, every step of every one of
+# the n_envs parallel envs counted. No observation normalisation (as the Zoo's CartPole).
 
 # Default, not tuned: SB3's own defaults (PPO.__init__ of stable-baselines3 2.x, the MlpPolicy's
 # net_arch pi=[64, 64], vf=[64, 64]), written out so that the report shows them.
@@ -23,6 +25,8 @@ default:
 # Tuned, but for CartPole-v1, not for this env: the RL Zoo's "# Tuned" CartPole-v1 block
 # (DLR-RM/rl-baselines3-zoo, hyperparams/ppo.yml; n_timesteps 1e5 there). lin_x = linear from x to 0.
 RobotinoBox-v0: &zoo
+  policy: MlpPolicy
+  n_timesteps: !!float 5e4
   n_envs: 8
   n_steps: 32
   batch_size: 256

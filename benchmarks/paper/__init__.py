@@ -5,8 +5,13 @@
     python -m benchmarks.paper all --quick                # smoke run of seconds, into results/paper-quick
     python -m benchmarks.paper all --replot               # figures, claims and summaries again from the saved data
     python -m benchmarks.paper fig4 --fig4-input all3     # Fig. 4 with every channel at 3 levels (fig4_all3.*)
+    python -m benchmarks.paper all --backend ray --address auto --jobs 32   # the runs as Ray tasks on a cluster
 
-Runs (each seed one process when ``--jobs`` > 1; spawn context, one BLAS thread each):
+Needs the ``paper`` extra (``pip install -e ".[paper]"``: scipy for the statistics); ``--backend ray``
+also the ``cluster`` extra (Ray). The runs go through the sweep runner shared with ``benchmarks.compare``
+(``benchmarks/sweep.py``: the resume check, the code hash, the process pool and Ray backends).
+
+Runs (``--jobs`` at a time, each in a spawned process with one BLAS thread, or a Ray task of one CPU):
 
 - ``base``: an :class:`~esmc_agent.ESMCAgent` learning online for ``--minutes`` (9,600 epochs of 0.5 s
   = 80 min) from a seeded reset: metric correlation / Euclidean / exact on the raw observation

@@ -10,6 +10,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+from benchmarks import sweep
 from benchmarks.common import library_versions, write_json, write_text
 from benchmarks.paper import experiments as E
 from benchmarks.paper.config import FIGURES, QUICK, STEPS_PER_MIN, PaperArgs
@@ -33,7 +34,12 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
     p.add_argument("--fig4-input", choices=["raw", "all3"],
                    help="Fig. 4's input: raw (default) or all3 = every channel at 3 levels, where exact "
                         "matching can match (written as fig4_all3.*)")
-    p.add_argument("--jobs", type=int, help="runs in parallel processes (default 1; one core each)")
+    p.add_argument("--jobs", type=int, help="runs at a time, one core each (default 1)")
+    p.add_argument("--backend", choices=sweep.BACKENDS, help="process (default): a local process pool; ray: Ray "
+                                                             'tasks (pip install "robotino-esmc[cluster]")')
+    p.add_argument("--address", help="--backend ray: the Ray cluster to join (auto, or ray://HOST:10001); default: "
+                                     "a local Ray with --jobs CPUs")
+    p.add_argument("--runtime-env", metavar="JSON", help="--backend ray: a Ray runtime_env (JSON)")
     p.add_argument("--env", dest="env_id", metavar="ID",
                    help=f"the env (default {d.env_id}; RobotinoBox-v0 gives the first release's figures); "
                         f"another env's runs go to <out>-<ID> unless --out is given")
@@ -52,6 +58,13 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
     for f in ("seeds", "jobs"):
         if getattr(args, f) < 1:
             p.error(f"--{f} must be at least 1")
+    if args.backend != "ray" and (args.address or args.runtime_env):
+        p.error("--address and --runtime-env are for --backend ray")
+    if args.runtime_env:
+        try:
+            json.loads(args.runtime_env)
+        except ValueError as err:
+            p.error(f"--runtime-env is not JSON: {err}")
     if args.steps < 4:
         p.error("--minutes must give at least 4 epochs (2 s)")
     if not 0 <= args.fail_start_min < args.fail_end_min <= args.after_min:
@@ -66,7 +79,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if not args.replot:
         runs = [r for f in args.figures for r in E.runs_for(f, args)]
         t0 = time.perf_counter()
-        timing = execute(runs, out, args.jobs, args.progress)
+        timing = execute(runs, out, args.jobs, args.progress is not False, args.backend, args.address,
+                         json.loads(args.runtime_env) if args.runtime_env else None)
         timing["total_s"] = time.perf_counter() - t0
     results = {}
     for fig in args.figures:

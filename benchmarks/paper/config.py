@@ -54,6 +54,9 @@ class PaperArgs:
     replot: bool = False
     progress: bool = True
     env_id: str = ENV_ID
+    backend: str = "process"  # or "ray" (benchmarks/sweep.py)
+    address: str | None = None  # Ray cluster to join
+    runtime_env: str | None = None  # Ray runtime_env, JSON
 
     @property
     def steps(self) -> int:

@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import io
 import json
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from benchmarks import sweep
 from benchmarks.common import atomic_write, library_versions, read_csv, write_json
 from benchmarks.paper.config import ENV_ID, EPOCH_S, FAILING, FIG7_SEQUENCES, SAVED_SEQUENCES, STEPS_PER_MIN
 
@@ -41,10 +40,21 @@ class BaseRun:
     def name(self) -> str:
         return f"base__{self.metric}__{self.input}__seed{self.seed}__{self.steps}ep"
 
+    phase = 0
+
     @property
     def saves_agent(self) -> bool:
         """Correlation runs on the raw input keep their agent: Fig. 7 trains on from it."""
         return self.metric == "correlation" and self.input == "raw"
+
+    def outputs(self) -> dict[str, str]:
+        return {k: p.name for k, p in files(self, Path(".")).items() if k != "json"}
+
+    def check(self, record: dict[str, Any], out: Path) -> bool:
+        return _rows(files(self, out)["csv"]) == self.steps
+
+    def execute(self, out: Path, progress: int | None = None) -> dict[str, Any]:
+        return run_base(self, str(out), progress)
 
     def config(self) -> dict[str, Any]:
         from esmc_agent import ESMCConfig
@@ -68,9 +78,28 @@ class FailureRun:
     record_every: int
     env_id: str = ENV_ID
 
+    phase = 1  # after the base runs: it starts from one's agent
+
     @property
     def base(self) -> BaseRun:
         return BaseRun("correlation", "raw", self.seed, self.train_steps, self.env_id)
+
+    def outputs(self) -> dict[str, str]:
+        return {k: p.name for k, p in files(self, Path(".")).items() if k != "json"}
+
+    def inputs(self) -> list[str]:
+        """The files of its base run it reads (sent with it to a Ray worker)."""
+        f = files(self.base, Path("."))
+        return [f["agent"].name, f["csv"].name]
+
+    def depends_on(self) -> list[str]:
+        return [self.base.name]
+
+    def check(self, record: dict[str, Any], out: Path) -> bool:
+        return _rows(files(self, out)["csv"]) == self.after_steps
+
+    def execute(self, out: Path, progress: int | None = None) -> dict[str, Any]:
+        return run_failure(self, str(out), progress)
 
     @property
     def name(self) -> str:
@@ -87,20 +116,12 @@ class FailureRun:
 Run = BaseRun | FailureRun
 
 
-def code_fingerprint() -> dict[str, dict[str, str]]:
-    """Where the agent's and the env's code was imported from, and a SHA-256 over its .py files (the
-    figures warn when their runs were made by different code)."""
-    import hashlib
-    import importlib
+code_fingerprint = sweep.code_fingerprint  # kept for callers of the first release
 
-    out = {}
-    for name in ("esmc_agent", "robotino_env"):
-        root = Path(importlib.import_module(name).__file__).parent
-        h = hashlib.sha256()
-        for f in sorted(root.glob("*.py")):
-            h.update(f.name.encode() + b"\0" + f.read_bytes())
-        out[name] = {"path": str(root), "sha256": h.hexdigest()[:16]}
-    return out
+
+def _rows(path: Path) -> int:
+    with open(path) as fh:
+        return sum(1 for _ in fh) - 1
 
 
 # ------------------------------------------------------------------------------------------ files
@@ -125,23 +146,8 @@ def files(run: Run, out: Path) -> dict[str, Path]:
 
 
 def load_record(run: Run, out: Path) -> dict[str, Any] | None:
-    """The run's JSON record if all its files are there and it was made with the same config, else None."""
-    f = files(run, out)
-    try:
-        record = json.loads(f["json"].read_text())
-    except (OSError, ValueError):
-        return None
-    if not record.get("complete") or record.get("config") != run.config():
-        return None
-    made_by = {k: v.get("sha256") for k, v in (record.get("code") or {}).items()}
-    if made_by != {k: v["sha256"] for k, v in code_fingerprint().items()}:  # made by other code: rerun
-        return None
-    if not all(p.exists() for p in f.values()):
-        return None
-    with open(f["csv"]) as fh:
-        rows = sum(1 for _ in fh) - 1
-    n = run.steps if isinstance(run, BaseRun) else run.after_steps
-    return record if rows == n else None
+    """The run's JSON record if all its files are there and it was made with the same config and code, else None."""
+    return sweep.load_record(run, Path(out))
 
 
 def load_data(run: Run, out: Path) -> dict[str, Any]:
@@ -186,14 +192,15 @@ def _epoch_columns(log: dict[str, np.ndarray], channels: tuple[str, ...], rows: 
 
 
 class _Progress:
-    """A tqdm bar updated from the agent's per-step callback (off for parallel workers)."""
+    """A tqdm bar updated from the agent's per-step callback, on screen line ``position`` (None: none)."""
 
-    def __init__(self, total: int, desc: str, enabled: bool) -> None:
+    def __init__(self, total: int, desc: str, position: int | bool | None) -> None:
         self.bar = None
-        if enabled:
+        if position is not None and position is not False:
             from tqdm.auto import tqdm
 
-            self.bar = tqdm(total=total, desc=desc, unit="epoch", leave=False, mininterval=1.0)
+            self.bar = tqdm(total=total, desc=desc, unit="epoch", leave=False, mininterval=1.0,
+                            position=int(position), disable=None)
 
     def update(self) -> None:
         if self.bar is not None:
@@ -204,7 +211,7 @@ class _Progress:
             self.bar.close()
 
 
-def run_base(run: BaseRun, out: str, progress: bool = False) -> dict[str, Any]:
+def run_base(run: BaseRun, out: str, progress: int | None = None) -> dict[str, Any]:
     """Learn; write the per-epoch CSV, the agent (correlation/raw), then the JSON record (last)."""
     from esmc_agent import ESMCAgent
 
@@ -224,7 +231,7 @@ def run_base(run: BaseRun, out: str, progress: bool = False) -> dict[str, Any]:
         atomic_write(f["agent"], lambda p: agent.save(str(p)))
     record = {
         "complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
-        "code": code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.steps / wall, "channel_names": list(agent.channel_names),
+        "code": sweep.code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.steps / wall, "channel_names": list(agent.channel_names),
         "action_names": list(agent.action_names), "arena_size": list(env.unwrapped.arena_size),
         "memory_sizes": agent.memory_sizes().tolist(),
         "final_correlations": {k: agent.correlations(seq).tolist() for k, seq in SAVED_SEQUENCES.items()},
@@ -241,7 +248,7 @@ def _code(agent, seq) -> int:
     return sequence_code([agent.movement_index(m) for m in seq], agent.n_moves)
 
 
-def run_failure(run: FailureRun, out: str, progress: bool = False) -> dict[str, Any]:
+def run_failure(run: FailureRun, out: str, progress: int | None = None) -> dict[str, Any]:
     """Load the trained agent, learn on with IR1 failing; record r(IR1), r(IR2) every ``record_every`` epochs."""
     import gymnasium as gym
 
@@ -306,7 +313,7 @@ def run_failure(run: FailureRun, out: str, progress: bool = False) -> dict[str, 
     write_csv(f["trace"], {n: tr[:, i] for i, n in enumerate(names)}, ("epoch",))
     record_json = {
         "complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
-        "code": code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.after_steps / wall, "start": start, "start_pose": pose,
+        "code": sweep.code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.after_steps / wall, "start": start, "start_pose": pose,
         "trained_epochs": n0, "memory_sizes": agent.memory_sizes().tolist(),
         "files": {k: p.name for k, p in f.items()},
     }
@@ -314,69 +321,20 @@ def run_failure(run: FailureRun, out: str, progress: bool = False) -> dict[str, 
     return record_json
 
 
-def _run(run: Run, out: str, progress: bool) -> dict[str, Any]:
-    return run_base(run, out, progress) if isinstance(run, BaseRun) else run_failure(run, out, progress)
-
-
-def execute(runs: list[Run], out: Path, jobs: int = 1, progress: bool = True) -> dict[str, float]:
-    """Run what is not complete yet (base runs first: failure runs start from their agents).
+def execute(runs: list[Run], out: Path, jobs: int = 1, progress: bool = True, backend: str = "process",
+            address: str | None = None, runtime_env: dict[str, Any] | None = None) -> dict[str, float]:
+    """Run what is not complete yet (base runs first: failure runs start from their agents), on the
+    shared sweep runner (``benchmarks/sweep.py``: process pool or Ray).
 
     :return: wall seconds spent per phase (``base``, ``failure``).
     """
-    out = Path(out)
     runs = list(dict.fromkeys(runs))
     for r in [r for r in runs if isinstance(r, FailureRun)]:
         if r.base not in runs:
             runs.insert(0, r.base)
-    done = [r for r in runs if load_record(r, out) is not None]
-    todo = [r for r in runs if r not in done]
-    print(f"{len(runs)} runs: {len(done)} complete (skipped), {len(todo)} to run, {jobs} job(s); output in {out}")
-    spent: dict[str, float] = {}
-    failures: list[tuple[str, BaseException]] = []
-    for phase, kind in (("base", BaseRun), ("failure", FailureRun)):
-        batch = [r for r in todo if isinstance(r, kind)]
-        if not batch:
-            continue
-        t0 = time.perf_counter()
-        _execute_batch(batch, out, jobs, progress, failures)
-        spent[phase] = time.perf_counter() - t0
-    if failures:
-        raise SystemExit(f"{len(failures)} run(s) failed: {', '.join(n for n, _ in failures)}; the complete ones "
-                         "are saved and are skipped on a rerun")
-    return spent
-
-
-def _execute_batch(batch: list[Run], out: Path, jobs: int, progress: bool,
-                   failures: list[tuple[str, BaseException]]) -> None:
-    from tqdm.auto import tqdm
-
-    def report(run: Run, rec: dict | None, err: BaseException | None) -> None:
-        if err is not None:
-            failures.append((run.name, err))
-            tqdm.write(f"{run.name}: FAILED: {err!r}")
-        else:
-            tqdm.write(f"{run.name}: {rec['wall_time_s']:.1f} s ({rec['epochs_per_s']:.0f} epochs/s)")
-
-    overall = tqdm(total=len(batch), desc="runs", unit="run", disable=not progress)
-    if jobs > 1 and len(batch) > 1:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            futures = {pool.submit(_run, r, str(out), False): r for r in batch}
-            for fut in as_completed(futures):
-                err = fut.exception()
-                report(futures[fut], None if err else fut.result(), err)
-                overall.update(1)
-    else:
-        for r in batch:
-            if isinstance(r, FailureRun) and any(name == r.base.name for name, _ in failures):
-                failures.append((r.name, RuntimeError(f"its base run {r.base.name} failed")))
-                continue
-            try:
-                report(r, _run(r, str(out), progress), None)
-            except Exception as err:  # keep the others; the failed one reruns next time
-                report(r, None, err)
-            overall.update(1)
-    overall.close()
+    spent = sweep.execute(runs, Path(out), jobs, backend, address, progress, runtime_env=runtime_env,
+                          describe=lambda rec: f"{rec['wall_time_s']:.1f} s ({rec['epochs_per_s']:.0f} epochs/s)")
+    return {{"phase0": "base", "phase1": "failure"}.get(k, k): v for k, v in spent.items()}
 
 
 def minutes(epochs: np.ndarray | int | float) -> np.ndarray | float:

@@ -1,0 +1,123 @@
+"""benchmarks.sweep: resume by config and code hash, phases, and the Ray backend (a 2-worker local Ray
+gives the process pool's results, and a task whose worker dies is retried)."""
+
+import json
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from benchmarks import compare, sweep
+from benchmarks.common import write_json, write_text
+
+
+@dataclass(frozen=True)
+class SquareRun:
+    """A toy run: writes n^2 into its file; with ``die_once`` its first attempt kills its own process."""
+
+    n: int
+    marker: str = ""  # a file whose absence means "first attempt"
+    phase: int = 0
+
+    @property
+    def name(self) -> str:
+        return f"square{self.n}"
+
+    def config(self) -> dict:
+        return {"n": self.n}
+
+    def outputs(self) -> dict:
+        return {"txt": f"{self.name}.txt"}
+
+    def execute(self, out: Path, progress=None) -> dict:
+        if self.marker and not os.path.exists(self.marker):
+            Path(self.marker).write_text("died once")
+            os._exit(1)  # the worker dies, as on an out-of-memory kill
+        runs = Path(out) / "runs"
+        write_text(runs / f"{self.name}.txt", str(self.n ** 2))
+        record = {"complete": True, "config": self.config(), "code": sweep.code_fingerprint(), "pid": os.getpid()}
+        write_json(runs / f"{self.name}.json", record)
+        return record
+
+
+def test_resume_needs_same_config_same_code_and_every_file(tmp_path, capsys):
+    runs = [SquareRun(2), SquareRun(3)]
+    sweep.execute(runs, tmp_path, progress=False)
+    assert (tmp_path / "runs" / "square3.txt").read_text() == "9"
+    sweep.execute(runs, tmp_path, progress=False)
+    assert "2 complete (skipped), 0 to run" in capsys.readouterr().out
+    assert sweep.load_record(SquareRun(2), tmp_path) is not None
+    (tmp_path / "runs" / "square2.txt").unlink()
+    assert sweep.load_record(SquareRun(2), tmp_path) is None  # a file missing
+    assert sweep.load_record(SquareRun(2), tmp_path, data_only=()) is not None  # for a replot: the record is enough
+    rec = json.loads((tmp_path / "runs" / "square3.json").read_text())
+    rec["code"]["robotino_env"]["sha256"] = "f" * 16
+    (tmp_path / "runs" / "square3.json").write_text(json.dumps(rec))
+    assert sweep.load_record(SquareRun(3), tmp_path) is None  # other code
+    sweep.execute(runs, tmp_path, progress=False)
+    assert "0 complete (skipped), 2 to run" in capsys.readouterr().out
+
+
+def test_code_fingerprint_covers_subpackages():
+    import esmc_agent.compiled
+
+    root = Path(esmc_agent.compiled.__file__).parent
+    assert any(root.glob("*.py"))
+    fp = sweep.code_fingerprint()
+    assert set(fp) == {"esmc_agent", "robotino_env"} and all(len(v["sha256"]) == 16 for v in fp.values())
+
+
+def test_bad_backend_and_jobs(tmp_path):
+    with pytest.raises(ValueError, match="backend"):
+        sweep.execute([SquareRun(1)], tmp_path, backend="slurm")
+    with pytest.raises(ValueError, match="jobs"):
+        sweep.execute([SquareRun(1)], tmp_path, jobs=0)
+
+
+ray = pytest.importorskip("ray", reason="the Ray backend needs the cluster extra")
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    import ray.cloudpickle
+
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+def test_ray_sweep_equals_the_process_pool(local_ray, tmp_path):
+    argv = ["--agents", "esmc", "random", "ppo", "--hp-sets", "default", "--inputs", "plain", "--steps", "48",
+            "--bin", "16", "--window", "16", "--checkpoints", "16", "--seeds", "2", "--eval-episodes", "1",
+            "--eval-steps", "8", "--bootstrap-reps", "100", "--no-progress"]
+    pool = compare.main(argv + ["--out", str(tmp_path / "pool"), "--jobs", "2"])
+    rayed = compare.main(argv + ["--out", str(tmp_path / "ray"), "--jobs", "2", "--backend", "ray"])
+    files = sorted(p.name for p in (tmp_path / "pool" / "runs").iterdir())
+    assert files == sorted(p.name for p in (tmp_path / "ray" / "runs").iterdir())
+    assert len([f for f in files if f.endswith(".csv")]) == 8  # 3 agents x 2 seeds + PPO's fitted runs
+    for name in files:
+        if name.endswith(".csv"):
+            assert (tmp_path / "pool" / "runs" / name).read_text() == (tmp_path / "ray" / "runs" / name).read_text()
+        elif name.endswith(".json"):
+            a, b = (json.loads((tmp_path / d / "runs" / name).read_text()) for d in ("pool", "ray"))
+            assert a["eval"] == b["eval"] and a["config"] == b["config"] and a["code"] == b["code"]
+    for g, h in zip(pool["groups"], rayed["groups"]):
+        assert g["checkpoints"] == h["checkpoints"] and g["sustained"] == h["sustained"]
+
+
+def test_ray_retries_a_task_whose_worker_died(local_ray, tmp_path):
+    marker = tmp_path / "died"
+    sweep.execute([SquareRun(4, marker=str(marker)), SquareRun(5)], tmp_path / "out", backend="ray", progress=False,
+                  retries=2)
+    assert marker.read_text() == "died once"  # the first attempt did die
+    assert (tmp_path / "out" / "runs" / "square4.txt").read_text() == "16"
+    assert sweep.load_record(SquareRun(4, marker=str(marker)), tmp_path / "out") is not None
+
+
+def test_ray_gives_up_after_the_retries(local_ray, tmp_path):
+    marker = tmp_path / "died"
+    with pytest.raises(SystemExit, match="square6"):
+        sweep.execute([SquareRun(6, marker=str(marker))], tmp_path / "out", backend="ray", progress=False, retries=0)

@@ -1,0 +1,38 @@
+"""RL Baselines3 Zoo interoperability: the Zoo's own trainer reads benchmarks/hyperparams/ppo.yml and
+trains on RobotinoBox-v1 (a few hundred steps), and saves a model that loads and acts."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rl_zoo3", reason="the RL Zoo check needs the zoo extra")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_rl_zoo_trains_ppo_on_robotino_box_v1(tmp_path):
+    logs = tmp_path / "logs"
+    argv = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "RobotinoBox-v1", "--gym-packages",
+            "robotino_env", "-conf", str(ROOT / "benchmarks" / "hyperparams" / "ppo.yml"), "-n", "512",
+            "--eval-freq", "-1", "--seed", "0", "-f", str(logs), "--log-interval", "-1"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    run = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    (model,) = (logs / "ppo").glob("RobotinoBox-v1_*/RobotinoBox-v1.zip")
+    config = (model.parent / "RobotinoBox-v1" / "config.yml").read_text()
+    assert "n_steps" in config and "32" in config  # the tuned block of our file, not the Zoo's defaults
+
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    import robotino_env  # noqa: F401
+
+    agent = PPO.load(model, device="cpu")
+    assert agent.num_timesteps >= 512
+    env = gym.make("RobotinoBox-v1")
+    obs, _ = env.reset(seed=0)
+    action, _ = agent.predict(obs, deterministic=True)
+    assert env.action_space.contains(int(action))

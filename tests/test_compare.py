@@ -176,7 +176,7 @@ def test_sb3_runs_are_reproducible(tmp_path, agent, inp, hp):
 
 
 def test_hyperparameter_file_env_kwargs_and_env_version(tmp_path):
-    text = (ROOT / "benchmarks" / "hyperparams" / "ppo.yml").read_text().replace("n_steps: 2048", "n_steps: 16")
+    text = (ROOT / "benchmarks" / "hyperparams" / "ppo.yml").read_text().replace("n_steps: 2048", "n_steps: 16").replace("batch_size: 64", "batch_size: 16")
     mine = tmp_path / "mine.yml"
     mine.write_text(text)
     argv = ["--agents", "ppo", "random", "--hp-sets", "default", "--inputs", "plain", "--seeds", "1", "--steps", "32",

@@ -6,15 +6,23 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_wheel_contains_assets_and_env_runs_from_it(tmp_path):
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    d = tmp_path_factory.mktemp("wheel")
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(d), str(ROOT)],
         check=True,
     )
-    (wheel,) = tmp_path.glob("robotino_esmc-*.whl")
+    (path,) = d.glob("robotino_esmc-*.whl")
+    return path
+
+
+def test_wheel_contains_assets_and_env_runs_from_it(tmp_path, wheel):
     names = zipfile.ZipFile(wheel).namelist()
     assert "robotino_env/assets/robotino/scene.xml" in names
     assert "robotino_env/assets/robotino/robotino.xml" in names
@@ -33,12 +41,7 @@ def test_wheel_contains_assets_and_env_runs_from_it(tmp_path):
     assert out.stdout.strip() == "ok"
 
 
-def test_wheel_carries_the_agent_and_the_benchmarks_which_run_from_any_directory(tmp_path):
-    subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path), str(ROOT)],
-        check=True,
-    )
-    (wheel,) = tmp_path.glob("robotino_esmc-*.whl")
+def test_wheel_carries_the_agent_and_the_benchmarks_which_run_from_any_directory(tmp_path, wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for f in ("esmc_agent/compiled/__init__.py", "esmc_agent/reference.py", "benchmarks/sweep.py",
               "benchmarks/compare/cli.py", "benchmarks/paper/cli.py", "benchmarks/hyperparams/ppo.yml",

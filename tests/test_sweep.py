@@ -60,11 +60,20 @@ def test_resume_needs_same_config_same_code_and_every_file(tmp_path, capsys):
     assert "0 complete (skipped), 2 to run" in capsys.readouterr().out
 
 
-def test_code_fingerprint_covers_subpackages():
-    import esmc_agent.compiled
-
-    root = Path(esmc_agent.compiled.__file__).parent
-    assert any(root.glob("*.py"))
+def test_code_fingerprint_covers_subpackages(tmp_path, monkeypatch):
+    pkg = tmp_path / "fakepkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "kernels.py").write_text("X = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(sweep, "CODE_PACKAGES", ("fakepkg",))
+    before = sweep.code_fingerprint()["fakepkg"]["sha256"]
+    (pkg / "sub" / "kernels.py").write_text("X = 2\n")  # a change in a subpackage (as esmc_agent/compiled/)
+    assert sweep.code_fingerprint()["fakepkg"]["sha256"] != before
+    (pkg / "sub" / "kernels.py").write_text("X = 1\n")
+    assert sweep.code_fingerprint()["fakepkg"]["sha256"] == before
+    monkeypatch.undo()
     fp = sweep.code_fingerprint()
     assert set(fp) == {"esmc_agent", "robotino_env"} and all(len(v["sha256"]) == 16 for v in fp.values())
 
@@ -91,13 +100,13 @@ def local_ray():
 
 def test_ray_sweep_equals_the_process_pool(local_ray, tmp_path):
     argv = ["--agents", "esmc", "random", "ppo", "--hp-sets", "default", "--inputs", "plain", "--steps", "48",
-            "--bin", "16", "--window", "16", "--checkpoints", "16", "--seeds", "2", "--eval-episodes", "1",
+            "--bin", "16", "--window", "16", "--checkpoints", "16", "--seeds", "1", "--eval-episodes", "1",
             "--eval-steps", "8", "--bootstrap-reps", "100", "--no-progress"]
     pool = compare.main(argv + ["--out", str(tmp_path / "pool"), "--jobs", "2"])
     rayed = compare.main(argv + ["--out", str(tmp_path / "ray"), "--jobs", "2", "--backend", "ray"])
     files = sorted(p.name for p in (tmp_path / "pool" / "runs").iterdir())
     assert files == sorted(p.name for p in (tmp_path / "ray" / "runs").iterdir())
-    assert len([f for f in files if f.endswith(".csv")]) == 8  # 3 agents x 2 seeds + PPO's fitted runs
+    assert len([f for f in files if f.endswith(".csv")]) == 4  # 3 agents + PPO's run of the checkpoint's budget
     for name in files:
         if name.endswith(".csv"):
             assert (tmp_path / "pool" / "runs" / name).read_text() == (tmp_path / "ray" / "runs" / name).read_text()

@@ -101,8 +101,11 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
                     f"number; these differ: {', '.join('--' + k.replace('_', '-') for k in clash)}. Analyse other "
                     "settings into a new --out")
         keep = {k: v for k, v in given.items() if k not in _ANALYSIS_OPTIONS}
-        if ns["evaluate"] is not None:
-            keep.update({k: given[k] for k in ("eval_episodes", "eval_steps") if k in given})
+        if ns["evaluate"] is not None:  # the runs stay the stored ones; the new episodes are evaluated
+            keep.update({"reeval_episodes": given.get("eval_episodes"), "reeval_steps": given.get("eval_steps")})
+            for k in ("reeval_episodes", "reeval_steps"):
+                if keep[k] is not None and keep[k] < 1:
+                    p.error(f"--{k[7:].replace('_', '-')} must be at least 1")
         return replace(base, **keep, replot=ns["replot"], evaluate=ns["evaluate"])
     args = replace(d, **{**(QUICK if ns["quick"] else {}), **given}, quick=ns["quick"])
     for f in ("steps", "seeds", "jobs", "window", "bin", "eval_episodes", "eval_steps", "bootstrap_reps"):
@@ -202,7 +205,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out = Path(args.out)
     specs = run_specs(args)
     if args.evaluate is not None:
-        res = evaluate_saved(args, specs, out, args.eval_episodes, args.eval_steps)
+        res = evaluate_saved(args, specs, out, args.reeval_episodes, args.reeval_steps)
         name = f"evaluation-{res['episodes']}x{res['steps_per_episode']}.json"
         write_json(out / name, res)
         print(f"evaluated {len(res['evaluations'])} runs' saved models again into {out / name}; "

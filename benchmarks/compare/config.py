@@ -53,6 +53,8 @@ class CompareArgs:
     quick: bool = False
     replot: bool = False
     evaluate: Path | None = None
+    reeval_episodes: int | None = None  # --evaluate with other --eval-episodes / --eval-steps
+    reeval_steps: int | None = None
 
     @property
     def seed_list(self) -> list[int]:

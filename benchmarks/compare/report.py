@@ -120,3 +120,29 @@ def print_table(s: dict[str, Any]) -> None:
               f"{t['utility']['iqm']:>8.3f} {a['utility']['iqm']:>8.3f} "
               f"{st['iqm']:>10,.0f} {cp['eval']['deterministic']['collision_rate']['iqm']:>11.3f} "
               f"{g['wall_time_s']['learn']:>8.1f}")
+
+
+def short_table(s: dict[str, Any]) -> str:
+    """The README's table: per row, at the paper's 80 minutes (9,600 steps, if a checkpoint) and at
+    the budget: collision rate (window, AUC), utility (window), the sustained threshold, the frozen
+    deterministic collision rate."""
+    budget = str(s["budget"])
+    mid = "9600" if 9600 in s["checkpoints"] and s["budget"] != 9600 else None
+    head = ["agent", "input", "hyperparams"]
+    if mid:
+        head += ["collision @9,600 (window)", "collision AUC @9,600"]
+    head += [f"collision @{s['budget']:,} (window)", f"collision AUC @{s['budget']:,}", f"utility @{s['budget']:,}",
+             f"steps to sustained collision <= {s['threshold']:g}", "frozen det collision"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for g in s["groups"]:
+        row = [g["agent"], g["input"], g["hyperparams"]]
+        if mid:
+            cp = g["checkpoints"][mid]
+            row += [cell(cp["trailing"]["collision_rate"]), cell(cp["auc"]["collision_rate"])]
+        cp = g["checkpoints"][budget]
+        st = g["sustained"]
+        sustained = "never" if st["reached"] == 0 else f"{st['iqm']:,.0f} ({st['reached']}/{st['runs']})"
+        row += [cell(cp["trailing"]["collision_rate"]), cell(cp["auc"]["collision_rate"]), cell(cp["trailing"]["utility"]),
+                sustained, cell(cp["eval"]["deterministic"]["collision_rate"])]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"

@@ -11,7 +11,8 @@ Backends (:func:`execute`):
 
 - ``"process"`` (the default): ``jobs`` runs at a time in spawned processes (one BLAS thread each),
   or inline for ``jobs=1``; each run writes its files into ``<out>/runs`` itself.
-- ``"ray"`` (``pip install "robotino-esmc[cluster]"``): each run is a Ray task with one CPU, on a
+- ``"ray"`` (``pip install "robotino-esmc[cluster]"``): each run is a Ray task with one CPU (its
+  progress reported to a small actor, from which the driver draws a bar per running run), on a
   local Ray of ``jobs`` CPUs or, with ``address``, on an existing cluster. A task runs in a temporary
   folder of its worker and returns its files, which the driver writes into ``<out>/runs`` (the
   ``--out`` layout needs no shared file system); the files a run reads (Fig. 7's trained agent) go to
@@ -28,6 +29,7 @@ import importlib
 import json
 import multiprocessing
 import os
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -112,6 +114,38 @@ def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = No
     if check is not None and not check(record, Path(out)):
         return None
     return record
+
+
+# ------------------------------------------------------------------------------------ progress
+class ProgressBar:
+    """A run's progress: a tqdm bar on screen line ``progress`` (process pool, inline), or counts sent
+    to ``progress(done, total)`` (a Ray task: the driver draws the bar), or nothing (None)."""
+
+    def __init__(self, total: int, desc: str, progress: int | Callable[[int, int], None] | None,
+                 unit: str = "step") -> None:
+        self.total, self.done, self.sent, self.bar, self.sink = int(total), 0, 0, None, None
+        if callable(progress):
+            self.sink = progress
+            self.every = max(1, self.total // 50)
+        elif progress is not None and progress is not False:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total, desc=desc, unit=unit, position=int(progress), leave=False,
+                            mininterval=1.0, disable=None)
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self.bar is not None:
+            self.bar.update(n)
+        elif self.sink is not None and self.done - self.sent >= self.every:
+            self.sink(self.done, self.total)
+            self.sent = self.done
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.sink is not None:
+            self.sink(self.done, self.total)
 
 
 # ------------------------------------------------------------------------------------ executing
@@ -219,8 +253,22 @@ def _execute_pool(batch: list[Run], out: Path, jobs: int, progress: bool, failur
 
 
 # ------------------------------------------------------------------------------------------ Ray
-def _ray_task(run: Run, inputs: dict[str, bytes]) -> dict[str, bytes]:
-    """One run in a temporary folder of the worker: its input files in, its files (record last) out."""
+class _RayProgress:
+    """A Ray actor holding each running task's (done, total): the tasks report, the driver draws."""
+
+    def __init__(self) -> None:
+        self.state: dict[str, tuple[int, int]] = {}
+
+    def report(self, name: str, done: int, total: int) -> None:
+        self.state[name] = (done, total)
+
+    def snapshot(self) -> dict[str, tuple[int, int]]:
+        return dict(self.state)
+
+
+def _ray_task(run: Run, inputs: dict[str, bytes], progress=None) -> dict[str, bytes]:
+    """One run in a temporary folder of the worker: its input files in, its files (record last) out;
+    its progress to the ``progress`` actor, if one is given."""
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
     with tempfile.TemporaryDirectory(prefix="sweep-") as tmp:
@@ -228,7 +276,8 @@ def _ray_task(run: Run, inputs: dict[str, bytes]) -> dict[str, bytes]:
         runs.mkdir()
         for name, data in inputs.items():
             (runs / name).write_bytes(data)
-        run.execute(Path(tmp), None)
+        sink = None if progress is None else (lambda done, total: progress.report.remote(run.name, done, total))
+        run.execute(Path(tmp), sink)
         names = list(run.outputs().values()) + [f"{run.name}.json"]
         return {n: (runs / n).read_bytes() for n in names}
 
@@ -253,16 +302,30 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
     report = _reporter(failures, describe)
     try:
         task = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=False)(_ray_task)
+        show = progress and sys.stderr.isatty()
+        actor = ray.remote(num_cpus=0)(_RayProgress).remote() if show else None
         runs_dir = out / "runs"
         pending = {}
         for r in batch:
             needs = getattr(r, "inputs", lambda: [])()
-            pending[task.remote(r, {n: (runs_dir / n).read_bytes() for n in needs})] = r
-        overall = tqdm(total=len(batch), desc="runs (ray)", unit="run", disable=not progress or None)
+            pending[task.remote(r, {n: (runs_dir / n).read_bytes() for n in needs}, actor)] = r
+        overall = tqdm(total=len(batch), desc="runs (ray)", unit="run", disable=not progress or None, position=0)
+        bars: dict[str, Any] = {}
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=2.0 if show else None)
+            if show:  # a bar per running run, from what the tasks reported
+                for name, (done, total) in ray.get(actor.snapshot.remote()).items():
+                    if name not in bars and done < total:
+                        bars[name] = tqdm(total=total, desc=name[-60:], unit="step", leave=False,
+                                          position=1 + len(bars) % 8)
+                    if name in bars and done > bars[name].n:
+                        bars[name].update(done - bars[name].n)
+            if not ready:
+                continue
             ref = ready[0]
             r = pending.pop(ref)
+            if r.name in bars:
+                bars.pop(r.name).close()
             try:
                 files = ray.get(ref)
             except Exception as err:  # the run raised, or its worker died more than `retries` times

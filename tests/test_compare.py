@@ -15,7 +15,7 @@ from benchmarks.compare.config import EVAL_MODES
 
 ROOT = Path(__file__).resolve().parents[1]
 GROUPS = [("esmc", "plain", "paper"), ("esmc-euclidean", "plain", "paper"), ("esmc-exact", "plain", "paper")] + [
-    (algo, inp, hp) for algo in ("ppo", "dqn") for hp in ("zoo", "default") for inp in ("plain", "stack")
+    (algo, inp, "zoo") for algo in ("ppo", "dqn") for inp in ("plain", "stack")  # quick: the zoo set only
 ] + [("random", "plain", "none")]
 QUICK = compare.QUICK
 BUDGET, CP = QUICK["steps"], QUICK["checkpoints"][0]
@@ -50,7 +50,7 @@ def test_quick_writes_tables_figures_runs_models_and_settings(quick_run):
     assert settings["window"] == QUICK["window"] and settings["checkpoints"] == [CP]
 
     runs = out / "runs"
-    n_main, n_fitted = len(GROUPS) * QUICK["seeds"], 8 * QUICK["seeds"]  # SB3: a run of the checkpoint's budget
+    n_main, n_fitted = len(GROUPS) * QUICK["seeds"], 4 * QUICK["seeds"]  # SB3: a run of the checkpoint's budget
     assert len(list(runs.glob("*.csv"))) == n_main + n_fitted
     for path in runs.glob("*.json"):
         record = json.loads(path.read_text())
@@ -112,7 +112,7 @@ def test_first_reset_of_sb3_envs_uses_the_run_seed():
 def test_rerun_skips_complete_runs_and_redoes_missing_or_other_code(quick_run, capsys):
     out, _ = quick_run
     runs = out / "runs"
-    n = len(GROUPS) * QUICK["seeds"] + 8 * QUICK["seeds"]
+    n = len(GROUPS) * QUICK["seeds"] + 4 * QUICK["seeds"]
     before = {p.name: p.stat().st_mtime_ns for p in runs.iterdir()}
     compare.main(["--quick", "--out", str(out), "--no-progress"])
     assert f"{n} runs: {n} complete (skipped), 0 to run" in capsys.readouterr().out

@@ -102,14 +102,16 @@ def test_pushing_a_wall_obliquely_turns_the_robot(drive_name):
     assert abs(math.degrees(info["yaw"] - yaw0)) < 1.0
 
 
-@pytest.mark.parametrize("drive_name", ["v0", "v1"])
-def test_ten_thousand_random_epochs_stay_sane(drive_name):
+@pytest.mark.parametrize("drive_name, epochs", [("v0", 2_000), ("v1", 10_000)])
+def test_random_epochs_stay_sane(drive_name, epochs):
+    """10,000 random epochs on v1; v0's drive is frozen (bit-identical since its release, where it was
+    run for 10,000 too), so 2,000 guard it against a change of the shared code."""
     env = RobotinoBoxEnv(drive=drive_name)
     env.reset(seed=11)
     rng = np.random.default_rng(11)
     hx, hy = env.arena_size[0] / 2, env.arena_size[1] / 2
     z_axis_up = np.empty(3)
-    for i in range(10_000):
+    for i in range(epochs):
         obs, reward, _, _, info = env.step(int(rng.integers(4)))
         assert np.all(np.isfinite(obs)) and math.isfinite(reward)
         assert abs(info["x_position"]) < hx - ROBOT_RADIUS + 0.01

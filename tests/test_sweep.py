@@ -130,3 +130,22 @@ def test_ray_gives_up_after_the_retries(local_ray, tmp_path):
     marker = tmp_path / "died"
     with pytest.raises(SystemExit, match="square6"):
         sweep.execute([SquareRun(6, marker=str(marker))], tmp_path / "out", backend="ray", progress=False, retries=0)
+
+
+def test_paper_fig7_on_ray_equals_the_process_run(local_ray, tmp_path):
+    """Fig. 7's failure run reads its base run's agent: on Ray that file travels to the task."""
+    from benchmarks.paper import cli, config
+    from benchmarks.paper.runs import FailureRun, files
+
+    argv = ["fig7", "--quick", "--seeds", "1", "--no-progress"]
+    cli.main(argv + ["--out", str(tmp_path / "pool")])
+    cli.main(argv + ["--out", str(tmp_path / "ray"), "--backend", "ray"])
+    q = config.QUICK
+    steps, after = (int(q[k] * config.STEPS_PER_MIN) for k in ("minutes", "after_min"))
+    fr = FailureRun(0, steps, after, q["fail_start_min"] * 60, q["fail_end_min"] * 60, 10)
+    for run in (fr.base, fr):
+        a, b = files(run, tmp_path / "pool"), files(run, tmp_path / "ray")
+        for key in ("csv", "trace"):  # (the agent zips differ in their time stamps only)
+            if key in a:
+                assert a[key].read_bytes() == b[key].read_bytes(), (run.name, key)
+        assert all(p.exists() for p in b.values())

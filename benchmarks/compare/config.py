@@ -66,7 +66,7 @@ class CompareArgs:
 
 #: what --quick changes (explicit options still win)
 QUICK = {"steps": 200, "seeds": 2, "bin": 20, "window": 80, "checkpoints": (80,), "eval_episodes": 2,
-         "eval_steps": 20, "bootstrap_reps": 1_000, "out": Path("results/compare-quick")}
+         "eval_steps": 20, "hp_sets": ("zoo",), "bootstrap_reps": 1_000, "out": Path("results/compare-quick")}
 
 #: settings of the analysis, stored with the runs in sweep.json: --replot reuses them
 ANALYSIS_FIELDS = ("agents", "steps", "seeds", "first_seed", "hp_sets", "inputs", "checkpoints", "window", "bin",

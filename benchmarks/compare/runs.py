@@ -8,6 +8,7 @@ import json
 import time
 from dataclasses import asdict, dataclass
 from hashlib import sha256
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -102,7 +103,7 @@ class CompareRun:
         with open(Path(out) / "runs" / self.outputs()["csv"]) as f:
             return sum(1 for _ in f) - 1 == self.steps // self.bin
 
-    def execute(self, out: Path, progress: int | None = None) -> dict[str, Any]:
+    def execute(self, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
         return run_one(self, out, progress)
 
 
@@ -179,25 +180,7 @@ def _warm_up(run: CompareRun) -> float:
     return time.perf_counter() - t0
 
 
-class _Bar:
-    def __init__(self, run: CompareRun, position: int | None) -> None:
-        self.bar = None
-        if position is not None:
-            from tqdm.auto import tqdm
-
-            self.bar = tqdm(total=run.steps, desc=f"{run.agent} {run.input} {run.hyperparams} s{run.seed}",
-                            unit="step", position=position, leave=False, mininterval=1.0, disable=None)
-
-    def update(self, n: int = 1) -> None:
-        if self.bar is not None:
-            self.bar.update(n)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
-def run_one(run: CompareRun, out: Path | str, progress: int | None = None) -> dict[str, Any]:
+def run_one(run: CompareRun, out: Path | str, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Learn (saving the model at every ``eval_at`` step), evaluate the saved models frozen; write
     ``runs/<name>.csv``, the models, then ``runs/<name>.json`` (last); return the record.
 
@@ -209,7 +192,7 @@ def run_one(run: CompareRun, out: Path | str, progress: int | None = None) -> di
     runs.mkdir(parents=True, exist_ok=True)
     env_kwargs = json.loads(run.env_kwargs)
     warmup = _warm_up(run)
-    bar = _Bar(run, progress)
+    bar = sweep.ProgressBar(run.steps, f"{run.agent} {run.input} {run.hyperparams} s{run.seed}", progress)
     save_s = 0.0
     t0 = time.perf_counter()
     metrics = StepMetrics(run.steps)

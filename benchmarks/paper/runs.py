@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -53,7 +54,7 @@ class BaseRun:
     def check(self, record: dict[str, Any], out: Path) -> bool:
         return _rows(files(self, out)["csv"]) == self.steps
 
-    def execute(self, out: Path, progress: int | None = None) -> dict[str, Any]:
+    def execute(self, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
         return run_base(self, str(out), progress)
 
     def config(self) -> dict[str, Any]:
@@ -98,7 +99,7 @@ class FailureRun:
     def check(self, record: dict[str, Any], out: Path) -> bool:
         return _rows(files(self, out)["csv"]) == self.after_steps
 
-    def execute(self, out: Path, progress: int | None = None) -> dict[str, Any]:
+    def execute(self, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
         return run_failure(self, str(out), progress)
 
     @property
@@ -191,34 +192,14 @@ def _epoch_columns(log: dict[str, np.ndarray], channels: tuple[str, ...], rows: 
     return cols
 
 
-class _Progress:
-    """A tqdm bar updated from the agent's per-step callback, on screen line ``position`` (None: none)."""
-
-    def __init__(self, total: int, desc: str, position: int | bool | None) -> None:
-        self.bar = None
-        if position is not None and position is not False:
-            from tqdm.auto import tqdm
-
-            self.bar = tqdm(total=total, desc=desc, unit="epoch", leave=False, mininterval=1.0,
-                            position=int(position), disable=None)
-
-    def update(self) -> None:
-        if self.bar is not None:
-            self.bar.update(1)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
-def run_base(run: BaseRun, out: str, progress: int | None = None) -> dict[str, Any]:
+def run_base(run: BaseRun, out: str, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Learn; write the per-epoch CSV, the agent (correlation/raw), then the JSON record (last)."""
     from esmc_agent import ESMCAgent
 
     t0 = time.perf_counter()
     env = make_env(run.input, run.steps, run.env_id)
     agent = ESMCAgent(env, metric=run.metric, seed=run.seed)  # seed also seeds the env's first reset
-    bar = _Progress(run.steps, run.name, progress)
+    bar = sweep.ProgressBar(run.steps, run.name, progress, unit="epoch")
     try:
         agent.learn(run.steps, callback=lambda a: bar.update())
     finally:
@@ -248,7 +229,7 @@ def _code(agent, seq) -> int:
     return sequence_code([agent.movement_index(m) for m in seq], agent.n_moves)
 
 
-def run_failure(run: FailureRun, out: str, progress: int | None = None) -> dict[str, Any]:
+def run_failure(run: FailureRun, out: str, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Load the trained agent, learn on with IR1 failing; record r(IR1), r(IR2) every ``record_every`` epochs."""
     import gymnasium as gym
 
@@ -285,7 +266,7 @@ def run_failure(run: FailureRun, out: str, progress: int | None = None) -> dict[
             row += r[:, ch].T.reshape(-1).tolist()  # IR1 taus, then IR2 taus
         trace.append(row)
 
-    bar = _Progress(run.after_steps, run.name, progress)
+    bar = sweep.ProgressBar(run.after_steps, run.name, progress, unit="epoch")
     record(0)
     try:
         for i in range(run.after_steps):

@@ -125,22 +125,25 @@ class LinearSchedule:
 
 
 def load_hyperparams(algo: str, which: str, env_id: str = "RobotinoBox-v1",
-                     folder: Path = HYPERPARAMS_DIR, file: str | Path | None = None) -> dict[str, Any]:
+                     folder: Path = HYPERPARAMS_DIR, file: str | Path | None = None,
+                     text: str | None = None) -> dict[str, Any]:
     """The hyperparameters of one algorithm, from ``<folder>/<algo>.yml`` (RL Zoo layout).
 
     ``default`` is the file's ``default`` block; ``zoo`` is that block updated by the ``<env_id>`` block.
 
     :param algo: ``"ppo"`` or ``"dqn"``. :param which: ``"zoo"`` or ``"default"``.
     :param file: this file instead of ``<folder>/<algo>.yml`` (the same layout).
+    :param text: the file's text itself (a Ray task on another machine gets the text, not the path).
     :return: a plain dict as written in the file (``lin_`` strings kept; see :func:`sb3_kwargs`).
     """
     import yaml
 
     path = Path(folder) / f"{algo}.yml" if file is None else Path(file)
-    if not path.exists():
-        raise FileNotFoundError(f"no hyperparameter file {path}")
-    with open(path) as f:
-        blocks = yaml.safe_load(f)
+    if text is None:
+        if not path.exists():
+            raise FileNotFoundError(f"no hyperparameter file {path}")
+        text = path.read_text()
+    blocks = yaml.safe_load(text)
     if "default" not in blocks:
         raise ValueError(f"{path} has no 'default' block")
     params = dict(blocks["default"] or {})

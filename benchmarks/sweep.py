@@ -89,7 +89,7 @@ def record_path(run: Run, out: Path) -> Path:
 
 
 def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = None,
-                data_only: Sequence[str] | None = None) -> dict[str, Any] | None:
+                data_only: Sequence[str] | None = None, check_config: bool = True) -> dict[str, Any] | None:
     """The run's record if it is complete: same config, same code, every file there; else None.
 
     A run class may add a check of its own files (``run.check(record, out) -> bool``, e.g. row counts).
@@ -97,12 +97,14 @@ def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = No
     :param data_only: for reports from saved data (``--replot``): the roles of :meth:`Run.outputs` that
         must be there (e.g. the curve, not the models); the code may differ (the report names every
         code version its runs were made by). None: everything, and the same code (resume).
+    :param check_config: False: a record of this name counts whatever its config (a replot shows the
+        data as made; the caller says where the config differs from today's).
     """
     try:
         record = json.loads(record_path(run, out).read_text())
     except (OSError, ValueError):
         return None
-    if not record.get("complete") or record.get("config") != run.config():
+    if not record.get("complete") or (check_config and record.get("config") != run.config()):
         return None
     if data_only is None and not same_code(record, code):
         return None
@@ -158,7 +160,8 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
     :param jobs: runs at a time (process pool), or the CPUs of a local Ray.
     :param backend: ``"process"`` or ``"ray"``. :param address: Ray cluster to join (``"auto"``, or
         ``"ray://host:10001"``); None starts a local Ray with ``jobs`` CPUs.
-    :param progress: an overall bar, and a bar per run where the backend can show one (process pool).
+    :param progress: an overall bar, and a bar per running run (process pool: each worker on its own
+        screen line; Ray: drawn by the driver from the tasks' reports, where stderr is a terminal).
     :param retries: Ray: how often a task whose worker died is tried again.
     :param describe: the log line of a finished run's record.
     :return: wall seconds spent per phase; raises ``SystemExit`` naming the failed runs (the complete
@@ -297,8 +300,8 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
             kw["runtime_env"] = runtime_env
         if address:
             ray.init(address=address, **kw)
-        else:
-            ray.init(num_cpus=jobs, **kw)
+        else:  # "local": a new Ray of our own, even where RAY_ADDRESS or a running cluster is found
+            ray.init(address="local", num_cpus=jobs, **kw)
     report = _reporter(failures, describe)
     try:
         task = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=False)(_ray_task)
@@ -311,13 +314,16 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
             pending[task.remote(r, {n: (runs_dir / n).read_bytes() for n in needs}, actor)] = r
         overall = tqdm(total=len(batch), desc="runs (ray)", unit="run", disable=not progress or None, position=0)
         bars: dict[str, Any] = {}
+        slots: dict[str, int] = {}
+        code = code_fingerprint()
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=2.0 if show else None)
             if show:  # a bar per running run, from what the tasks reported
                 for name, (done, total) in ray.get(actor.snapshot.remote()).items():
                     if name not in bars and done < total:
-                        bars[name] = tqdm(total=total, desc=name[-60:], unit="step", leave=False,
-                                          position=1 + len(bars) % 8)
+                        free = min(set(range(1, len(slots) + 2)) - set(slots.values()))
+                        slots[name] = free
+                        bars[name] = tqdm(total=total, desc=name[-60:], unit="step", leave=False, position=free)
                     if name in bars and done > bars[name].n:
                         bars[name].update(done - bars[name].n)
             if not ready:
@@ -326,12 +332,20 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
             r = pending.pop(ref)
             if r.name in bars:
                 bars.pop(r.name).close()
+                slots.pop(r.name)
             try:
                 files = ray.get(ref)
             except Exception as err:  # the run raised, or its worker died more than `retries` times
                 report(r, None, err)
             else:
                 record = files.pop(f"{r.name}.json")
+                if not same_code(json.loads(record), code):  # a node with other code installed
+                    made = {k: v.get("sha256") for k, v in json.loads(record).get("code", {}).items()}
+                    report(r, None, RuntimeError(f"its worker ran other code ({made}) than the driver "
+                                                 f"({ {k: v['sha256'] for k, v in code.items()} }); install the "
+                                                 "same checkout on every node"))
+                    overall.update(1)
+                    continue
                 for name, data in files.items():
                     atomic_write(runs_dir / name, lambda p, d=data: p.write_bytes(d))
                 atomic_write(runs_dir / f"{r.name}.json", lambda p: p.write_bytes(record))  # last: complete

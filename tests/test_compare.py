@@ -212,3 +212,32 @@ def test_bad_arguments(capsys):
     args = compare.parse_args(["--quick", "--seeds", "3", "--agents", "esmc,ppo"])
     assert args.seeds == 3 and args.steps == QUICK["steps"] and args.agents == ("esmc", "ppo")
     assert compare.CompareArgs().seeds == 10  # the default full run
+
+
+@pytest.mark.parametrize("algo, params, budget, checkpoints", [
+    ("ppo", {"n_steps": 16, "batch_size": 16, "n_epochs": 2}, 64, (16, 17, 40, 64)),
+    ("dqn", {"learning_starts": 10, "train_freq": 4, "gradient_steps": 1, "buffer_size": 1000}, 40, (12, 13, 40)),
+])
+def test_update_counts_of_the_tables_match_sb3(algo, params, budget, checkpoints):
+    """The checkpoint tables say how often an SB3 learner had trained by the checkpoint (0: not yet);
+    the count from the hyperparameters equals SB3's own counter in the model saved there."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+    from benchmarks.baselines import StepMetrics, load_hyperparams, make_sb3, online_metrics_callback
+    from benchmarks.compare.analysis import sb3_updates
+
+    full = {**load_hyperparams(algo, "default"), **params}
+    model, _ = make_sb3(algo, full, "RobotinoBox-v1", "plain", seed=0)
+    metrics, seen = StepMetrics(budget), {}
+    per_train = full["n_epochs"] if algo == "ppo" else full["gradient_steps"]  # SB3's _n_updates per training
+
+    class Watch(BaseCallback):
+        def _on_step(self) -> bool:
+            if metrics.n in checkpoints:
+                seen[metrics.n] = self.model._n_updates // per_train
+            return True
+
+    model.learn(budget, callback=CallbackList([online_metrics_callback(metrics), Watch()]))
+    assert seen == {c: sb3_updates(algo, full, c) for c in checkpoints}
+    assert sb3_updates(algo, full, checkpoints[0]) == 0
+    assert sb3_updates("esmc", {}, 100) is None

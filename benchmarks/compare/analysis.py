@@ -7,7 +7,8 @@ Per group (agent, input, hyperparams) and checkpoint c, from runs whose schedule
 - ``eval``: the frozen model saved at c, deterministic and stochastic, on held-out seeds.
 
 ``source`` says where a checkpoint's numbers come from: ``budget`` (c is the run's budget),
-``fitted`` (SB3: a run of its own with budget c), ``schedule-free`` (the eSMC and random: no
+``fitted`` (SB3: a run of its own with budget c; ``updates`` says how often it had trained by c,
+which can be none: default PPO's first rollout is 2,048 steps), ``schedule-free`` (the eSMC and random: no
 schedule, so step c of the long run is a run of budget c), ``schedule-bound`` (SB3 without fitted
 runs: its schedules were set for the long budget; not a fair comparison at c).
 
@@ -39,6 +40,22 @@ SCORES = {
     "utility_auc": ("utility, AUC over the budget", "utility"),
     "eval_collision": ("frozen collision rate (deterministic) at the budget", "collision_rate"),
 }
+
+
+def sb3_updates(agent: str, params: dict[str, Any], step: int) -> int | None:
+    """How often an SB3 run had trained before env step ``step`` (the model saved there, and the
+    behaviour up to it; None: not SB3). PPO trains after each full rollout of n_steps x n_envs steps,
+    DQN every ``train_freq`` steps once past ``learning_starts``; a training due at ``step`` itself comes
+    after the checkpoint's save (and at the budget learning stops first)."""
+    n_envs = int(params.get("n_envs", 1))
+    if agent == "ppo":
+        return (step - 1) // (int(params.get("n_steps", 2048)) * n_envs)
+    if agent == "dqn":
+        freq = params.get("train_freq", 4)
+        freq = int(freq[0] if isinstance(freq, (list, tuple)) else freq) * n_envs
+        starts = int(params.get("learning_starts", 100))
+        return sum(1 for k in range(1, (step - 1) // freq + 1) if k * freq > starts)
+    return None
 
 
 def _estimate(values: np.ndarray, reps: int) -> dict[str, Any]:
@@ -90,7 +107,8 @@ def summarise(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -> d
             nb = c // bin_size
             w = min(wb, nb)
             curves = {m: np.stack([recs[s]["curve"][m][:nb] for s in seeds]) for m in METRICS}
-            cp = {"source": src,
+            first = recs[seeds[0]]["config"]
+            cp = {"source": src, "updates": sb3_updates(agent, first.get("agent_params", {}), c),
                   "trailing": {m: _estimate(curves[m][:, nb - w:nb].mean(axis=1), reps) for m in METRICS},
                   "auc": {m: _estimate(stats.area_under_curve(curves[m], nb), reps) for m in METRICS},
                   "eval": {mode: {m: _estimate(np.array([recs[s]["eval"][str(c)][mode][m] for s in seeds]), reps)

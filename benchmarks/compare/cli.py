@@ -119,8 +119,8 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
         p.error(f"--steps {args.steps} must be a multiple of --bin {args.bin}")
     if args.backend != "ray" and (args.address or args.runtime_env):
         p.error("--address and --runtime-env are for --backend ray")
-    try:
-        hyperparam_files(args.hyperparams)
+    try:  # stored resolved, so that --replot and --evaluate work from any directory
+        args = replace(args, hyperparams=tuple(f"{a}={f}" for a, f in hyperparam_files(args.hyperparams).items()))
     except ValueError as err:
         p.error(str(err))
     import gymnasium as gym
@@ -166,16 +166,28 @@ def _load_settings(out: Path, p: argparse.ArgumentParser) -> dict[str, Any]:
 def load_records(specs: list[CompareRun], out: Path, data_only: bool = False) -> dict[CompareRun, dict[str, Any]]:
     """The complete runs among ``specs``, each record with its curve under ``"curve"``.
 
-    :param data_only: ``--replot``: runs with their record and curve count, whatever code made them and
-        whether or not their models are there (the repository keeps the data, not the models).
+    :param data_only: ``--replot``: runs with their record and curve count, whatever code made them,
+        whatever config today's files would give them, and whether or not their models are there (the
+        repository keeps the data, not the models); a warning says where code or config differ.
     """
     code = sweep.code_fingerprint()
-    records = {}
+    records, other_config, codes = {}, [], set()
     for run in specs:
-        rec = sweep.load_record(run, out, code, data_only=("csv",) if data_only else None)
+        rec = sweep.load_record(run, out, code, data_only=("csv",) if data_only else None,
+                                check_config=not data_only)
         if rec is not None:
             rec["curve"] = read_csv(out / "runs" / run.outputs()["csv"])
             records[run] = rec
+            codes.add(json.dumps({k: v.get("sha256") for k, v in rec.get("code", {}).items()}, sort_keys=True))
+            if rec["config"] != run.config():
+                other_config.append(run.name)
+    if data_only and other_config:
+        print(f"WARNING: {len(other_config)} run(s) were made with another config than today's files give "
+              f"(e.g. {other_config[0]}: hyperparameters or agent defaults changed since); shown as they were made")
+    now = json.dumps({k: v["sha256"] for k, v in code.items()}, sort_keys=True)
+    if data_only and (len(codes) > 1 or (codes and now not in codes)):
+        print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env, "
+              f"{'none of them' if now not in codes else 'not all of them'} the code now (see 'code' in runs/*.json)")
     return records
 
 
@@ -203,14 +215,16 @@ def _describe(rec: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = parse_args(argv)
     out = Path(args.out)
-    specs = run_specs(args)
+    specs = run_specs(args, must_exist=not (args.replot or args.evaluate is not None))
     if args.evaluate is not None:
         res = evaluate_saved(args, specs, out, args.reeval_episodes, args.reeval_steps)
         name = f"evaluation-{res['episodes']}x{res['steps_per_episode']}.json"
         write_json(out / name, res)
         print(f"evaluated {len(res['evaluations'])} runs' saved models again into {out / name}; "
               f"{res['matches_stored']} checkpoint(s) equal the stored numbers, {len(res['differ'])} differ"
-              + (f", {len(res['missing'])} run(s) incomplete" if res["missing"] else ""))
+              + (f", {len(res['missing'])} run(s) incomplete" if res["missing"] else "")
+              + (f"; {len(res['made_by_other_code'])} run(s) were made by other code than now"
+                 if res["made_by_other_code"] else ""))
         return res
     if not args.replot:
         settings = analysis_settings(args)
@@ -229,6 +243,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     records = load_records(specs, out, data_only=args.replot)
     if not records:
         raise SystemExit(f"no complete runs in {out / 'runs'}; run the comparison first")
-    if args.replot and len(records) < len(specs):
+    if len(records) < len(specs):
         print(f"note: {len(specs) - len(records)} of {len(specs)} runs are not complete; the report shows the rest")
     return write_report(records, args)

@@ -8,7 +8,8 @@ from benchmarks.compare.analysis import SCORES, label
 
 SOURCE_NOTE = {
     "budget": "the runs' own budget",
-    "fitted": "SB3 runs of their own with this budget (schedules fit it)",
+    "fitted": "SB3 runs of their own with this budget (schedules fit it); n updates = how often they had "
+              "trained by then (0: the learner had not started, e.g. default PPO's first rollout is 2,048 steps)",
     "schedule-free": "step c of the long runs, which equals a run of budget c (no schedule)",
     "schedule-bound": "step c of the long runs, whose schedules were set for the full budget: NOT a fair comparison",
 }
@@ -46,8 +47,10 @@ def results_markdown(s: dict[str, Any]) -> str:
         for g in s["groups"]:
             cp = g["checkpoints"][str(c)]
             t, a, det, sto = cp["trailing"], cp["auc"], cp["eval"]["deterministic"], cp["eval"]["stochastic"]
+            src = cp["source"] + ("" if cp.get("updates") is None else
+                                  f", {cp['updates']} update{'s' if cp['updates'] != 1 else ''}")
             lines.append("| " + " | ".join([
-                g["agent"], g["input"], g["hyperparams"], cp["source"], cell(t["collision_rate"]),
+                g["agent"], g["input"], g["hyperparams"], src, cell(t["collision_rate"]),
                 cell(a["collision_rate"]), cell(t["motor_current"]), cell(t["utility"]), cell(a["utility"]),
                 cell(det["collision_rate"]), cell(det["utility"]), cell(sto["collision_rate"]),
                 cell(sto["utility"])]) + " |")

@@ -28,8 +28,9 @@ class CompareRun:
 
     :param steps: the run's budget of env steps (all parallel envs counted); SB3's schedules stretch over it.
     :param eval_at: the steps at which the model is saved and, frozen, evaluated (the budget among them).
-    :param hp_file: the hyperparameter file ("" = ``benchmarks/hyperparams/<agent>.yml``); its values,
-        not its path, are in the config.
+    :param hp_file: the hyperparameter file ("" = ``benchmarks/hyperparams/<agent>.yml``) and
+        ``hp_text`` its text, read on the driver (so that a worker on another machine needs no copy); its
+        values, not its path, are in the config.
     """
 
     env_id: str
@@ -45,6 +46,7 @@ class CompareRun:
     history: int
     env_kwargs: str = "{}"  # JSON for gymnasium.make
     hp_file: str = ""
+    hp_text: str = ""
 
     phase = 0
 
@@ -78,7 +80,8 @@ class CompareRun:
 
     def agent_params(self) -> dict[str, Any]:
         if self.agent in SB3_ALGOS:
-            return load_hyperparams(self.agent, self.hyperparams, self.env_id, file=self.hp_file or None)
+            return load_hyperparams(self.agent, self.hyperparams, self.env_id, file=self.hp_file or None,
+                                    text=self.hp_text or None)
         if self.agent in ESMC_METRICS:
             from esmc_agent import ESMCConfig
 
@@ -87,7 +90,7 @@ class CompareRun:
 
     def config(self) -> dict[str, Any]:
         """The run's config as stored in its record (a run with another config is run again)."""
-        cfg: dict[str, Any] = {k: v for k, v in asdict(self).items() if k != "hp_file"}
+        cfg: dict[str, Any] = {k: v for k, v in asdict(self).items() if k not in ("hp_file", "hp_text")}
         cfg["env_kwargs"] = json.loads(self.env_kwargs)
         cfg["agent_params"] = self.agent_params()
         cfg["eval_seeds"] = self.eval_seeds()
@@ -107,7 +110,7 @@ class CompareRun:
         return run_one(self, out, progress)
 
 
-def run_specs(args: CompareArgs) -> list[CompareRun]:
+def run_specs(args: CompareArgs, must_exist: bool = True) -> list[CompareRun]:
     """Every run of the comparison, seed by seed (a sweep cut short holds whole seeds).
 
     Per agent and seed: one run of the budget, evaluated at every checkpoint; with ``args.fitted``, SB3
@@ -116,7 +119,8 @@ def run_specs(args: CompareArgs) -> list[CompareRun]:
     """
     budget = args.steps
     cps = checkpoints(args)
-    hp_files = hyperparam_files(args.hyperparams)
+    hp_files = hyperparam_files(args.hyperparams, must_exist)
+    hp_texts = {a: Path(f).read_text() for a, f in hp_files.items()}
     specs = []
     for seed in args.seed_list:
         for agent in args.agents:
@@ -131,7 +135,7 @@ def run_specs(args: CompareArgs) -> list[CompareRun]:
                 for steps, eval_at in budgets:
                     specs.append(CompareRun(args.env_id, agent, inp, hp, seed, steps, args.bin, eval_at,
                                             args.eval_episodes, args.eval_steps, args.history, args.env_kwargs,
-                                            hp_files.get(agent, "")))
+                                            hp_files.get(agent, ""), hp_texts.get(agent, "")))
     return specs
 
 
@@ -140,8 +144,9 @@ def checkpoints(args: CompareArgs) -> list[int]:
     return sorted({min(int(c), args.steps) for c in (*args.checkpoints, args.steps)})
 
 
-def hyperparam_files(items: tuple[str, ...]) -> dict[str, str]:
-    """``ALGO=FILE`` or ``FILE`` (named ``ppo.yml``/``dqn.yml``) -> {algo: absolute path}."""
+def hyperparam_files(items: tuple[str, ...], must_exist: bool = True) -> dict[str, str]:
+    """``ALGO=FILE`` or ``FILE`` (named ``ppo.yml``/``dqn.yml``) -> {algo: absolute path} (a file that is
+    gone is left out with ``must_exist=False``: a replot takes the values from the records)."""
     out = {}
     for item in items:
         algo, _, path = item.partition("=") if "=" in item else (Path(item).stem, "", item)
@@ -150,6 +155,8 @@ def hyperparam_files(items: tuple[str, ...]) -> dict[str, str]:
                              f"(or name the file ppo.yml / dqn.yml)")
         p = Path(path).expanduser().resolve()
         if not p.is_file():
+            if not must_exist:
+                continue
             raise ValueError(f"--hyperparams {item!r}: no such file {p}")
         out[algo] = str(p)
     return out
@@ -190,6 +197,7 @@ def run_one(run: CompareRun, out: Path | str, progress: int | Callable[[int, int
         raise ValueError(f"unknown agent {run.agent!r}; choose from {', '.join(AGENTS)}")
     runs = Path(out) / "runs"
     runs.mkdir(parents=True, exist_ok=True)
+    (runs / f"{run.name}.json").unlink(missing_ok=True)  # until the new record: not complete
     env_kwargs = json.loads(run.env_kwargs)
     warmup = _warm_up(run)
     bar = sweep.ProgressBar(run.steps, f"{run.agent} {run.input} {run.hyperparams} s{run.seed}", progress)
@@ -326,12 +334,14 @@ def evaluate_saved(args: CompareArgs, specs: list[CompareRun], out: Path, episod
     from tqdm.auto import tqdm
 
     code = sweep.code_fingerprint()
-    results, same, differ, missing = {}, 0, [], []
+    results, same, differ, missing, other_code = {}, 0, [], [], []
     for run in tqdm(specs, desc="evaluate", unit="run", disable=not args.progress or None):
-        record = sweep.load_record(run, out, code)
+        record = sweep.load_record(run, out, code, data_only=tuple(run.outputs()))  # the models; any code
         if record is None:
             missing.append(run.name)
             continue
+        if not sweep.same_code(record, code):
+            other_code.append(run.name)
         results[run.name] = {}
         for c in run.eval_at:
             ev = frozen_eval(run, c, out / "runs", episodes, steps)
@@ -343,4 +353,5 @@ def evaluate_saved(args: CompareArgs, specs: list[CompareRun], out: Path, episod
                 else:
                     differ.append(f"{run.name} @{c}")
     return {"evaluations": results, "matches_stored": same, "differ": differ, "missing": missing,
+            "made_by_other_code": other_code, "code_now": code,
             "episodes": episodes or args.eval_episodes, "steps_per_episode": steps or args.eval_steps}

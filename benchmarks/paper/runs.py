@@ -146,14 +146,15 @@ def files(run: Run, out: Path) -> dict[str, Path]:
     return f
 
 
-def load_record(run: Run, out: Path) -> dict[str, Any] | None:
-    """The run's JSON record if all its files are there and it was made with the same config and code, else None."""
-    return sweep.load_record(run, Path(out))
+def load_record(run: Run, out: Path, any_code: bool = False) -> dict[str, Any] | None:
+    """The run's JSON record if all its files are there and it was made with the same config and code
+    (``any_code``: whatever code made it, for figures from saved data), else None."""
+    return sweep.load_record(run, Path(out), data_only=tuple(run.outputs()) if any_code else None)
 
 
 def load_data(run: Run, out: Path) -> dict[str, Any]:
     """The run's record with its CSV columns under ``"epochs"`` (and ``"trace"`` for failure runs)."""
-    record = load_record(run, out)
+    record = load_record(run, out, any_code=True)  # the figures warn when their runs mix code versions
     if record is None:
         raise FileNotFoundError(f"run {run.name} has no complete data in {Path(out) / 'runs'}; run it first "
                                 "(without --replot)")

@@ -16,8 +16,11 @@ SOURCE_NOTE = {
 
 
 def cell(e: dict[str, float] | None, fmt: str = ".3f") -> str:
+    """IQM [interval]; the value alone for a single seed (its "interval" would be the value)."""
     if e is None:
         return "-"
+    if len(e.get("per_seed", ())) == 1:
+        return f"{e['iqm']:{fmt}}"
     return f"{e['iqm']:{fmt}} [{e['low']:{fmt}}, {e['high']:{fmt}}]"
 
 

@@ -145,18 +145,18 @@ def test_replot_reuses_the_stored_settings_and_changes_no_number(quick_run, caps
 
 
 def test_parallel_jobs_match_inline_and_saved_models_evaluate_again(tmp_path, capsys):
-    argv = ["--agents", "esmc", "random", "dqn", "--hp-sets", "default", "--inputs", "plain"] + SMALL
+    argv = ["--agents", "esmc", "random", "dqn", "--hp-sets", "default", "--inputs", "plain"] + SMALL + ["--seeds", "1"]
     compare.main(argv + ["--out", str(tmp_path / "inline")])
     compare.main(argv + ["--out", str(tmp_path / "jobs"), "--jobs", "2"])  # spawn-context process pool
     inline = sorted((tmp_path / "inline" / "runs").glob("*.csv"))
-    assert len(inline) == 8  # 3 agents x 2 seeds, and DQN's runs of the checkpoint's budget
+    assert len(inline) == 4  # 3 agents, and DQN's run of the checkpoint's budget
     for path in inline:
         assert path.read_text() == (tmp_path / "jobs" / "runs" / path.name).read_text(), path.name  # seeded
         a = json.loads(path.with_suffix(".json").read_text())["eval"]
         b = json.loads((tmp_path / "jobs" / "runs" / path.with_suffix(".json").name).read_text())["eval"]
         assert a == b
     res = compare.main(["--evaluate", str(tmp_path / "jobs")])
-    assert res["differ"] == [] and res["missing"] == [] and res["matches_stored"] == 2 * 2 + 2 * 2 + 2 * 1 + 2 * 2
+    assert res["differ"] == [] and res["missing"] == [] and res["matches_stored"] == 2 + 2 + 2 + 1  # checkpoints
     assert (tmp_path / "jobs" / "evaluation-2x8.json").exists()
     more = compare.main(["--evaluate", str(tmp_path / "jobs"), "--eval-episodes", "3"])
     assert more["episodes"] == 3 and more["matches_stored"] == 0

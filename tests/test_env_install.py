@@ -54,7 +54,7 @@ def test_wheel_carries_the_agent_and_the_benchmarks_which_run_from_any_directory
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONPATH"] = str(site)
     argv = [sys.executable, "-m", "benchmarks.compare", "--agents", "random", "ppo", "--hp-sets", "default",
-            "--inputs", "plain", "--steps", "32", "--bin", "16", "--window", "16", "--checkpoints", "16", "--seeds", "1",
+            "--inputs", "plain", "--steps", "32", "--bin", "16", "--window", "16", "--no-fitted", "--seeds", "1",
             "--eval-episodes", "1", "--eval-steps", "8", "--bootstrap-reps", "100", "--out", "out"]
     run = subprocess.run(argv, cwd=elsewhere, env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]

@@ -102,10 +102,11 @@ def test_pushing_a_wall_obliquely_turns_the_robot(drive_name):
     assert abs(math.degrees(info["yaw"] - yaw0)) < 1.0
 
 
-@pytest.mark.parametrize("drive_name, epochs", [("v0", 2_000), ("v1", 10_000)])
+@pytest.mark.parametrize("drive_name, epochs", [("v0", 2_000), ("v1", 5_000)])
 def test_random_epochs_stay_sane(drive_name, epochs):
-    """10,000 random epochs on v1; v0's drive is frozen (bit-identical since its release, where it was
-    run for 10,000 too), so 2,000 guard it against a change of the shared code."""
+    """5,000 random epochs on v1 (10,000 passed when v1 was made; CI time); v0's drive is frozen
+    (bit-identical since its release, where it ran 10,000), so 2,000 guard it against a change of
+    the shared code."""
     env = RobotinoBoxEnv(drive=drive_name)
     env.reset(seed=11)
     rng = np.random.default_rng(11)

@@ -99,14 +99,15 @@ def local_ray():
 
 
 def test_ray_sweep_equals_the_process_pool(local_ray, tmp_path):
-    argv = ["--agents", "esmc", "random", "ppo", "--hp-sets", "default", "--inputs", "plain", "--steps", "48",
+    # (the eSMC on Ray: test_paper_fig7_on_ray_equals_the_process_run)
+    argv = ["--agents", "random", "ppo", "--hp-sets", "default", "--inputs", "plain", "--steps", "48",
             "--bin", "16", "--window", "16", "--checkpoints", "16", "--seeds", "1", "--eval-episodes", "1",
             "--eval-steps", "8", "--bootstrap-reps", "100", "--no-progress"]
     pool = compare.main(argv + ["--out", str(tmp_path / "pool"), "--jobs", "2"])
     rayed = compare.main(argv + ["--out", str(tmp_path / "ray"), "--jobs", "2", "--backend", "ray"])
     files = sorted(p.name for p in (tmp_path / "pool" / "runs").iterdir())
     assert files == sorted(p.name for p in (tmp_path / "ray" / "runs").iterdir())
-    assert len([f for f in files if f.endswith(".csv")]) == 4  # 3 agents + PPO's run of the checkpoint's budget
+    assert len([f for f in files if f.endswith(".csv")]) == 3  # 2 agents + PPO's run of the checkpoint's budget
     for name in files:
         if name.endswith(".csv"):
             assert (tmp_path / "pool" / "runs" / name).read_text() == (tmp_path / "ray" / "runs" / name).read_text()

@@ -74,6 +74,14 @@ def stratified_bootstrap(scores: np.ndarray, statistic: Callable[[np.ndarray], n
     return np.asarray(statistic(resampled), dtype=np.float64)
 
 
+def _percentile_interval(dist: np.ndarray, confidence: float, axis: int | None = None):
+    """The central ``confidence`` percentile interval of a bootstrap distribution (per point along
+    ``axis=0`` for curves): (low, high)."""
+    alpha = 100.0 * (1.0 - confidence) / 2.0
+    low, high = np.percentile(dist, [alpha, 100.0 - alpha], axis=axis)
+    return (float(low), float(high)) if axis is None else (low, high)
+
+
 def interval_estimate(scores: np.ndarray, reps: int = 10_000, confidence: float = 0.95,
                       seed: int = 0) -> tuple[float, float, float]:
     """IQM of the scores with its stratified-bootstrap percentile interval.
@@ -85,9 +93,7 @@ def interval_estimate(scores: np.ndarray, reps: int = 10_000, confidence: float 
     """
     x = _as_runs_by_tasks(scores)
     dist = stratified_bootstrap(x, reps=reps, seed=seed)
-    alpha = 100.0 * (1.0 - confidence) / 2.0
-    low, high = np.percentile(dist, [alpha, 100.0 - alpha])
-    return iqm(x), float(low), float(high)
+    return (iqm(x), *_percentile_interval(dist, confidence))
 
 
 def curve_interval(curves: np.ndarray, reps: int = 2_000, confidence: float = 0.95,
@@ -103,9 +109,7 @@ def curve_interval(curves: np.ndarray, reps: int = 2_000, confidence: float = 0.
     n = x.shape[0]
     idx = np.random.default_rng(seed).integers(0, n, size=(reps, n))
     dist = trim_mean(x[idx], 0.25, axis=1)  # (reps, points)
-    alpha = 100.0 * (1.0 - confidence) / 2.0
-    low, high = np.percentile(dist, [alpha, 100.0 - alpha], axis=0)
-    return trim_mean(x, 0.25, axis=0), low, high
+    return (trim_mean(x, 0.25, axis=0), *_percentile_interval(dist, confidence, axis=0))
 
 
 def trailing_mean(bins: np.ndarray, window_bins: int) -> np.ndarray:
@@ -171,12 +175,6 @@ def area_under_curve(bins: np.ndarray, n_bins: int | None = None) -> np.ndarray 
     return float(out) if out.ndim == 0 else out
 
 
-def _percentile_interval(dist: np.ndarray, confidence: float) -> tuple[float, float]:
-    alpha = 100.0 * (1.0 - confidence) / 2.0
-    low, high = np.percentile(dist, [alpha, 100.0 - alpha])
-    return float(low), float(high)
-
-
 def paired_difference(x: np.ndarray, y: np.ndarray, reps: int = 10_000, confidence: float = 0.95,
                       seed: int = 0) -> tuple[float, float, float]:
     """Mean of the paired differences x_i - y_i (run i of both on the same seed), with a percentile
@@ -228,6 +226,4 @@ def performance_profile(scores: np.ndarray, taus: np.ndarray, reps: int = 2_000,
     share = (s[:, None] > t[None, :]).mean(axis=0)
     idx = np.random.default_rng(seed).integers(0, s.size, size=(reps, s.size))
     dist = (s[idx][:, :, None] > t[None, None, :]).mean(axis=1)  # (reps, taus)
-    alpha = 100.0 * (1.0 - confidence) / 2.0
-    low, high = np.percentile(dist, [alpha, 100.0 - alpha], axis=0)
-    return share, low, high
+    return (share, *_percentile_interval(dist, confidence, axis=0))

@@ -20,6 +20,9 @@ Backends (:func:`execute`):
   ``retries`` times; an exception inside a run is a bug and is not retried. The workers import
   ``benchmarks``, ``esmc_agent`` and ``robotino_env``: install the project on every node, or pass a
   Ray ``runtime_env`` that ships it.
+
+The module imports nothing but the standard library at its top, so that :func:`one_thread_per_run`
+can run before numpy loads.
 """
 
 from __future__ import annotations
@@ -36,8 +39,6 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
-
-from benchmarks.common import atomic_write
 
 BACKENDS = ("process", "ray")
 #: the packages whose code a run's result depends on (hashed into every record)
@@ -213,13 +214,20 @@ def _reporter(failures: list, describe: Callable | None):
 
 
 _SLOT = None
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def one_thread_per_run() -> None:
+    """One BLAS/OpenMP thread in this process (a worker: one core per run); must come before numpy
+    loads its BLAS to take effect, so the packages' ``__init__`` call it first thing."""
+    for var in THREAD_VARS:
+        os.environ.setdefault(var, "1")
 
 
 def _init_worker(counter) -> None:
     """Process-pool initializer: one core per run, and a screen line for this worker's progress bars."""
     global _SLOT
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    one_thread_per_run()
     with counter.get_lock():
         counter.value += 1
         _SLOT = counter.value
@@ -272,8 +280,7 @@ class _RayProgress:
 def _ray_task(run: Run, inputs: dict[str, bytes], progress=None) -> dict[str, bytes]:
     """One run in a temporary folder of the worker: its input files in, its files (record last) out;
     its progress to the ``progress`` actor, if one is given."""
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    one_thread_per_run()
     with tempfile.TemporaryDirectory(prefix="sweep-") as tmp:
         runs = Path(tmp) / "runs"
         runs.mkdir()
@@ -292,6 +299,8 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
     except ImportError as err:
         raise SystemExit('--backend ray needs Ray: pip install "robotino-esmc[cluster]" (or pip install ray)') from err
     from tqdm.auto import tqdm
+
+    from benchmarks.common import atomic_write
 
     started = not ray.is_initialized()
     if started:
@@ -339,8 +348,9 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
                 report(r, None, err)
             else:
                 record = files.pop(f"{r.name}.json")
-                if not same_code(json.loads(record), code):  # a node with other code installed
-                    made = {k: v.get("sha256") for k, v in json.loads(record).get("code", {}).items()}
+                parsed = json.loads(record)
+                if not same_code(parsed, code):  # a node with other code installed
+                    made = {k: v.get("sha256") for k, v in parsed.get("code", {}).items()}
                     report(r, None, RuntimeError(f"its worker ran other code ({made}) than the driver "
                                                  f"({ {k: v['sha256'] for k, v in code.items()} }); install the "
                                                  "same checkout on every node"))
@@ -349,7 +359,7 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
                 for name, data in files.items():
                     atomic_write(runs_dir / name, lambda p, d=data: p.write_bytes(d))
                 atomic_write(runs_dir / f"{r.name}.json", lambda p: p.write_bytes(record))  # last: complete
-                report(r, json.loads(record), None)
+                report(r, parsed, None)
             overall.update(1)
         overall.close()
     finally:

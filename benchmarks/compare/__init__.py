@@ -48,10 +48,9 @@ task with one CPU, on a local Ray of ``--jobs`` CPUs or on the cluster at ``--ad
 whose worker died (``benchmarks/sweep.py``).
 """
 
-import os
+from benchmarks.sweep import one_thread_per_run
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")  # one core per run (before numpy is imported; workers inherit it)
+one_thread_per_run()  # before numpy is imported (workers inherit it)
 
 from benchmarks.compare.cli import main, parse_args  # noqa: E402
 from benchmarks.compare.config import AGENTS, QUICK, CompareArgs  # noqa: E402

@@ -120,9 +120,10 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
     if args.backend != "ray" and (args.address or args.runtime_env):
         p.error("--address and --runtime-env are for --backend ray")
     try:  # stored resolved, so that --replot and --evaluate work from any directory
-        args = replace(args, hyperparams=tuple(f"{a}={f}" for a, f in hyperparam_files(args.hyperparams).items()))
+        files = hyperparam_files(args.hyperparams)
     except ValueError as err:
         p.error(str(err))
+    args = replace(args, hyperparams=tuple(f"{a}={f}" for a, f in files.items()))
     import gymnasium as gym
 
     import robotino_env  # noqa: F401  registers RobotinoBox-v0/v1
@@ -139,7 +140,6 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
                     f"got {value}")
     from benchmarks.baselines import load_hyperparams, sb3_kwargs
 
-    files = hyperparam_files(args.hyperparams)
     for agent in set(args.agents) & set(SB3_ALGOS):
         for hp in args.hp_sets:
             try:

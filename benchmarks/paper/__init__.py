@@ -46,10 +46,9 @@ lengths 0..3, so at most 40). Curves: mean over seeds, band = 95 % t-interval of
 Claims: mean over seeds with a 95 % t-interval (Student t, n - 1 degrees of freedom).
 """
 
-import os
+from benchmarks.sweep import one_thread_per_run
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")  # one core per run (before numpy is imported; workers inherit it)
+one_thread_per_run()  # before numpy is imported (workers inherit it)
 
 from benchmarks.paper.cli import main  # noqa: E402
 

@@ -1,6 +1,7 @@
-"""Observation wrappers for the paper's experiments: IR quantization (Fig. 6) and sensor failure (Fig. 7).
+"""Observation wrappers for the paper's experiments: IR quantization (Fig. 6), sensor failure (Fig. 7),
+and distractor channels (the weighting study, ``benchmarks.paper weighting``).
 
-Both work on any env with a 1-D ``Box`` observation; channels are named through
+All work on any env with a 1-D ``Box`` observation; channels are named through
 ``env.unwrapped.channel_names`` where the env has them, or given as indices.
 """
 
@@ -13,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["QuantizeObservation", "SensorFailure", "ir_feature"]
+__all__ = ["DistractorChannels", "QuantizeObservation", "SensorFailure", "ir_feature"]
 
 
 def ir_feature(volts: np.ndarray) -> np.ndarray:
@@ -192,3 +193,48 @@ class SensorFailure(gym.Wrapper):
             self._last_good = float(obs[self.channel])
         info["sensor_failure"] = failing
         return obs, reward, terminated, truncated, info
+
+
+class DistractorChannels(gym.ObservationWrapper):
+    """Append ``n`` channels of pure noise: irrelevant variance for the matching metrics to ignore.
+
+    Each distractor is drawn anew every step, independent of everything else: uniform on [0, 1]
+    (``distribution="uniform"``, the channel's whole Box range, so after a bounds scaler it varies as
+    much as any channel can), or a normal with mean 0.5 and sigma 1/6 clipped to [0, 1]
+    (``"normal"``). The generator is the wrapper's own, seeded by ``reset(seed=...)`` apart from the
+    env's streams. The appended channels are named ``D1 .. Dn`` in :attr:`channel_names`.
+
+    :param env: env with a 1-D Box observation.
+    :param n: number of distractor channels, at least 1.
+    :param distribution: "uniform" or "normal".
+    """
+
+    DISTRIBUTIONS = ("uniform", "normal")
+
+    def __init__(self, env: gym.Env, n: int, distribution: str = "uniform") -> None:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"n must be an integer of at least 1, got {n!r}")
+        if distribution not in self.DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {self.DISTRIBUTIONS}, got {distribution!r}")
+        space = env.observation_space
+        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            raise TypeError(f"needs a 1-D Box observation space, got {space}")
+        super().__init__(env)
+        self.n, self.distribution = int(n), distribution
+        names = tuple(getattr(env.unwrapped, "channel_names", ())) or tuple(f"ch{i}" for i in range(space.shape[0]))
+        self.channel_names = names + tuple(f"D{i + 1}" for i in range(self.n))
+        self.observation_space = spaces.Box(np.concatenate([space.low, np.zeros(self.n, space.dtype)]),
+                                            np.concatenate([space.high, np.ones(self.n, space.dtype)]), dtype=space.dtype)
+        self._rng = np.random.default_rng()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is not None:  # a stream of its own, apart from the env's (seeded with the same seed)
+            self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0xD157,)))
+        return super().reset(seed=seed, options=options)
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        if self.distribution == "uniform":
+            extra = self._rng.uniform(0.0, 1.0, self.n)
+        else:
+            extra = np.clip(self._rng.normal(0.5, 1.0 / 6.0, self.n), 0.0, 1.0)
+        return np.concatenate([np.asarray(observation), extra.astype(self.observation_space.dtype)])

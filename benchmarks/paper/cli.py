@@ -24,7 +24,8 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
     p = argparse.ArgumentParser(prog="python -m benchmarks.paper", description=pkg.__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     d = PaperArgs()
-    p.add_argument("figure", nargs="+", choices=FIGURES + ("all",), help="which figure(s); all = fig3 ... fig7")
+    p.add_argument("figure", nargs="+", choices=FIGURES + ("all",),
+                   help="which figure(s); all = fig3 ... fig7 (and see: python -m benchmarks.paper weighting --help)")
     p.add_argument("--seeds", type=int, help=f"seeds per condition (default {d.seeds}; quick {QUICK['seeds']})")
     p.add_argument("--first-seed", type=int, help="first seed (default 0)")
     p.add_argument("--minutes", type=float,
@@ -72,7 +73,65 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
     return args
 
 
+def parse_weighting(argv: list[str]):
+    """The command line of ``python -m benchmarks.paper weighting`` (the study of benchmarks/paper/weighting.py)."""
+    from benchmarks.paper import weighting as W
+
+    p = argparse.ArgumentParser(prog="python -m benchmarks.paper weighting", description=W.__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    d = W.WeightingArgs()
+    p.add_argument("weighting", choices=["weighting"])
+    p.add_argument("--seeds", type=int, help=f"paired seeds per cell (default {d.seeds}; quick {W.QUICK['seeds']})")
+    p.add_argument("--first-seed", type=int, help="first seed (default 0)")
+    p.add_argument("--minutes", type=float, help=f"simulated minutes per run (default {d.minutes:g}; quick "
+                                                 f"{W.QUICK['minutes']:g})")
+    p.add_argument("--factors", nargs="+", choices=list(W.FACTORS), metavar="FACTOR",
+                   help=f"the factors to vary (default all: {', '.join(W.FACTORS)}; quick "
+                        f"{', '.join(W.QUICK_FACTORS)}, two levels each)")
+    p.add_argument("--level", type=float, help=f"collision-rate level of the time-to-level measure (default {d.level:g})")
+    p.add_argument("--jobs", type=int, default=1, help="runs at a time, one core each (default 1)")
+    p.add_argument("--backend", choices=sweep.BACKENDS, default="process", help="process (default) or ray")
+    p.add_argument("--address", help="--backend ray: the Ray cluster to join")
+    p.add_argument("--runtime-env", metavar="JSON", help="--backend ray: a Ray runtime_env (JSON)")
+    p.add_argument("--out", type=Path, help=f"output folder (default {d.out}; quick {W.QUICK['out']})")
+    p.add_argument("--quick", action="store_true", help="smoke run: 2 seeds, 1 minute, 3 cells")
+    p.add_argument("--replot", action="store_true", help="table and figures again from the saved records")
+    p.add_argument("--no-progress", dest="progress", action="store_false", default=True, help="no progress bars")
+    ns = vars(p.parse_args(argv))
+    given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in ns.items()
+             if v is not None and k in ("seeds", "first_seed", "minutes", "factors", "level", "out")}
+    args = replace(d, **{**(W.QUICK if ns["quick"] else {}), **given}, quick=ns["quick"])
+    if args.seeds < 2:
+        p.error("--seeds must be at least 2 (the effects are paired differences over seeds)")
+    if ns["jobs"] < 1:
+        p.error("--jobs must be at least 1")
+    if args.steps < 8:
+        p.error("--minutes must give at least 8 epochs (4 s)")
+    if not 0.0 <= args.level <= 1.0:
+        p.error("--level is a collision rate in [0, 1]")
+    if ns["backend"] != "ray" and (ns["address"] or ns["runtime_env"]):
+        p.error("--address and --runtime-env are for --backend ray")
+    runtime_env = None
+    if ns["runtime_env"]:
+        try:
+            runtime_env = json.loads(ns["runtime_env"])
+        except ValueError as err:
+            p.error(f"--runtime-env is not JSON: {err}")
+    return args, {"jobs": ns["jobs"], "progress": ns["progress"], "backend": ns["backend"], "address": ns["address"],
+                  "runtime_env": runtime_env, "replot": ns["replot"]}
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
+    import sys
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "weighting" in argv:
+        if any(a in FIGURES + ("all",) for a in argv):
+            raise SystemExit("python -m benchmarks.paper: weighting is a study of its own; run it without figures")
+        from benchmarks.paper import weighting
+
+        args, options = parse_weighting(argv)
+        return weighting.main(args, **options)
     args = parse_args(argv)
     out = Path(args.out)
     timing: dict[str, Any] = {}

@@ -1,0 +1,446 @@
+"""When does the paper's weighting help? Correlation-weighted against Euclidean matching, one factor at a
+time around the v1 default (``python -m benchmarks.paper weighting``).
+
+Every cell is the default cell (RobotinoBox-v1, its default noise, the raw 16 channels, the agent's
+defaults k = 10, W = 100, H = 3) with one thing changed. Per cell and seed, a correlation run and a
+Euclidean run learn online for ``--minutes`` (80 by default) from the same seeded reset, so the two are
+paired. Exact matching is left out: on any input with a continuous channel it never matches and runs
+on the momentum heuristic alone (Fig. 4; ``--fig4-input all3`` is the cell where it can match).
+
+The factors (:data:`FACTORS`):
+
+- ``distractors``: 0, 2, 4, 8 appended channels of uniform [0, 1] noise, drawn anew every epoch
+  (:class:`robotino_env.wrappers.DistractorChannels`): the whole range of a bounds-scaled channel.
+- ``accel_vibration``: the accelerometer's noise sigma at 0.05 (default), 0.5 and 2 m/s^2, about
+  0.005 / 0.05 / 0.2 g. A bracket, not a sourced level: we found no published vibration figure for
+  the Robotino's omniwheels. It also reaches the utility, whose acceleration term reads the same
+  channel, as it would on the robot.
+- ``ir_noise``: 0, 10 % (default), 30 % relative sigma; ``current_noise``: 0, 0.02 A (default), 0.06 A.
+- ``ir_levels``: IR1-IR9 at 3 and 10 levels (``QuantizeObservation``) against continuous (default).
+- ``k`` 5, 10, 20; ``window`` (W) 25, 100, 400; ``history`` (H) 1, 2, 3.
+- ``arena``: the default 1.5 x 0.9 m box and one of twice its area (each side x sqrt 2).
+- ``drive``: v1 (default) against v0.
+
+Measures (per run, from the env's utility terms): the collision rate (bumper epochs) and the mean motor
+current, binned per simulated minute; the area under each curve over the first 10, 20 and 80 minutes
+(the mean per epoch up to then); the first epoch from which the trailing 10-minute collision rate stays
+at or below ``--level`` (0.05). Per cell: the paired difference correlation - Euclidean of each area
+(mean over seeds, 95 % bootstrap interval over the pairs; negative: correlation better) and rliable's
+probability that a correlation run beats a Euclidean one (lower area better).
+
+Output in ``--out`` (default ``results/weighting``): ``runs/`` (per run a CSV of its epochs and a JSON
+record with the per-minute bins; resumable, same layout as the paper's runs), ``weighting.json``,
+``weighting.md``, ``weighting.png`` (the effect per factor level) and ``weighting_curves.png`` (the
+cells with the largest effects).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks import sweep
+from benchmarks.common import library_versions, save_figure, write_json, write_text
+from benchmarks.paper.config import STEPS_PER_MIN
+from benchmarks.paper.runs import write_csv
+
+METRICS = ("correlation", "euclidean")
+DEFAULT_ENV = "RobotinoBox-v1"
+DEFAULT_ARENA = (1.5, 0.9)
+HORIZONS_MIN = (10.0, 20.0, 80.0)  # areas under the curves up to these minutes
+HEADLINE_MIN = 20.0  # the figure's effect: area of the collision curve over the first 20 minutes
+LEVEL = 0.05  # collision-rate level of the time-to-level measure
+LEVEL_WINDOW_MIN = 10.0
+
+
+@dataclass(frozen=True)
+class Cell:
+    """What a cell changes from the default: env id and keyword arguments, input wrappers, agent knobs."""
+
+    env_id: str = DEFAULT_ENV
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+    distractors: int = 0
+    ir_levels: int | None = None
+    agent: tuple[tuple[str, Any], ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"env_id": self.env_id, "env_kwargs": dict(self.env_kwargs), "distractors": self.distractors,
+                "ir_levels": self.ir_levels, "agent": dict(self.agent)}
+
+
+DEFAULT = Cell()
+_SQRT2 = math.sqrt(2.0)
+
+#: factor -> {level label: cell}; the default level of every factor is the default cell itself
+FACTORS: dict[str, dict[str, Cell]] = {
+    "distractors": {"0": DEFAULT, **{str(n): Cell(distractors=n) for n in (2, 4, 8)}},
+    "accel_vibration": {"0.05 m/s^2": DEFAULT, "0.5 m/s^2": Cell(env_kwargs=(("accel_noise", 0.5),)),
+                        "2 m/s^2": Cell(env_kwargs=(("accel_noise", 2.0),))},
+    "ir_noise": {"0": Cell(env_kwargs=(("ir_noise", 0.0),)), "10 %": DEFAULT,
+                 "30 %": Cell(env_kwargs=(("ir_noise", 0.3),))},
+    "current_noise": {"0": Cell(env_kwargs=(("current_noise", 0.0),)), "0.02 A": DEFAULT,
+                      "0.06 A": Cell(env_kwargs=(("current_noise", 0.06),))},
+    "ir_levels": {"3": Cell(ir_levels=3), "10": Cell(ir_levels=10), "continuous": DEFAULT},
+    "k": {"5": Cell(agent=(("k", 5),)), "10": DEFAULT, "20": Cell(agent=(("k", 20),))},
+    "window": {"25": Cell(agent=(("window", 25),)), "100": DEFAULT, "400": Cell(agent=(("window", 400),))},
+    "history": {"1": Cell(agent=(("history", 1),)), "2": Cell(agent=(("history", 2),)), "3": DEFAULT},
+    "arena": {"1.5 x 0.9 m": DEFAULT,
+              "2x area": Cell(env_kwargs=(("arena_size", (round(1.5 * _SQRT2, 4), round(0.9 * _SQRT2, 4))),))},
+    "drive": {"v1": DEFAULT, "v0": Cell(env_id="RobotinoBox-v0")},
+}
+DEFAULT_LEVEL = {f: next(label for label, c in levels.items() if c == DEFAULT) for f, levels in FACTORS.items()}
+#: what --quick runs: the default cell and two others
+QUICK_FACTORS = ("distractors", "ir_levels")
+QUICK_LEVELS = {"distractors": ("0", "8"), "ir_levels": ("3", "continuous")}
+
+
+def cell_key(cell: Cell) -> str:
+    """A cell's name in run names: ``default``, or the one factor and level it changes."""
+    if cell == DEFAULT:
+        return "default"
+    for factor, levels in FACTORS.items():
+        for label, c in levels.items():
+            if c == cell:
+                return f"{factor}={label.split()[0]}"
+    raise ValueError(f"not a cell of the study: {cell}")
+
+
+@dataclass(frozen=True)
+class WeightingRun:
+    """One agent (correlation or Euclidean) learning online in one cell from a seeded reset."""
+
+    cell: Cell
+    metric: str
+    seed: int
+    steps: int
+    bins: int = field(default=STEPS_PER_MIN)  # epochs per bin of the saved curves (one simulated minute)
+
+    phase = 0
+
+    @property
+    def name(self) -> str:
+        return f"weighting__{cell_key(self.cell)}__{self.metric}__seed{self.seed}__{self.steps}ep"
+
+    def outputs(self) -> dict[str, str]:
+        return {"csv": f"{self.name}.csv"}
+
+    def check(self, record: dict[str, Any], out: Path) -> bool:
+        """The CSV has every epoch, where it is there: a report from committed records needs only the JSON
+        (``load_record(data_only=())``); resume asks for the CSV before this check."""
+        path = Path(out) / "runs" / f"{self.name}.csv"
+        if not path.exists():
+            return True
+        with open(path) as fh:
+            return sum(1 for _ in fh) - 1 == self.steps
+
+    def config(self) -> dict[str, Any]:
+        from esmc_agent import ESMCConfig
+
+        agent = ESMCConfig(metric=self.metric, seed=self.seed, **dict(self.cell.agent)).to_dict()
+        cfg = {"kind": "weighting", "cell": self.cell.to_dict(), "metric": self.metric, "seed": self.seed,
+               "steps": self.steps, "bin_epochs": self.bins, "agent": agent,
+               "distractor_distribution": "uniform" if self.cell.distractors else None}
+        return _plain(cfg)
+
+    def execute(self, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
+        return run_weighting(self, Path(out), progress)
+
+
+def _plain(x: Any) -> Any:
+    """Tuples as lists, recursively (the config as it reads back from JSON)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
+def make_env(cell: Cell, max_episode_steps: int):
+    import gymnasium as gym
+
+    import robotino_env  # noqa: F401  (registers the ids in a spawned worker)
+    from robotino_env.wrappers import DistractorChannels, QuantizeObservation
+
+    env = gym.make(cell.env_id, max_episode_steps=max_episode_steps, **dict(cell.env_kwargs))
+    if cell.ir_levels is not None:
+        env = QuantizeObservation(env, levels=cell.ir_levels)
+    if cell.distractors:
+        env = DistractorChannels(env, cell.distractors)
+    return env
+
+
+def run_weighting(run: WeightingRun, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Learn; write the per-epoch CSV, then the JSON record with the per-minute bins (last: marks it complete)."""
+    from esmc_agent import ESMCAgent
+
+    t0 = time.perf_counter()
+    env = make_env(run.cell, run.steps)
+    agent = ESMCAgent(env, metric=run.metric, seed=run.seed, **dict(run.cell.agent))
+    bar = sweep.ProgressBar(run.steps, run.name, progress, unit="epoch")
+    try:
+        agent.learn(run.steps, callback=lambda a: bar.update())
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    env.close()
+    log = agent.log.as_arrays()
+    q = per_epoch(log)
+    d = Path(out) / "runs"
+    write_csv(d / f"{run.name}.csv", {"epoch": np.arange(run.steps), "action": log["action"], "utility": log["utility"],
+                                      "collision": q["collision"], "motor_current": q["motor_current"],
+                                      "n_similar": log["n_similar"]}, ("epoch", "action", "collision", "n_similar"))
+    n = run.steps // run.bins
+    record = {"complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
+              "code": sweep.code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.steps / wall,
+              "bins": {k: v[: n * run.bins].reshape(n, run.bins).mean(axis=1).tolist() for k, v in q.items()},
+              "files": {"csv": f"{run.name}.csv"}}
+    write_json(d / f"{run.name}.json", record)
+    return record
+
+
+def per_epoch(log: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Collision (bumper epoch) and the mean motor current of M1-M3 from the utility terms (as in the figures)."""
+    return {"collision": (-np.asarray(log["utility_terms.bumper"]) >= 0.5).astype(np.float64),
+            "motor_current": -np.asarray(log["utility_terms.motor_avg"], dtype=np.float64) / (0.2 * 3.0)}
+
+
+# ------------------------------------------------------------------------------------------ plan
+@dataclass
+class WeightingArgs:
+    seeds: int = 10
+    first_seed: int = 0
+    minutes: float = 80.0
+    factors: tuple[str, ...] = tuple(FACTORS)
+    level: float = LEVEL
+    out: Path = Path("results/weighting")
+    quick: bool = False
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.minutes * STEPS_PER_MIN))
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.first_seed, self.first_seed + self.seeds))
+
+
+QUICK = {"seeds": 2, "minutes": 1.0, "factors": QUICK_FACTORS, "out": Path("results/weighting-quick")}
+
+
+def levels_of(factor: str, args: WeightingArgs) -> dict[str, Cell]:
+    levels = FACTORS[factor]
+    if args.quick:
+        return {k: v for k, v in levels.items() if k in QUICK_LEVELS.get(factor, (DEFAULT_LEVEL[factor],))}
+    return levels
+
+
+def plan(args: WeightingArgs) -> list[WeightingRun]:
+    """Every run the chosen factors need, each cell once (the default cell is shared), seed-major."""
+    bins = STEPS_PER_MIN if args.steps >= STEPS_PER_MIN else max(1, args.steps // 4)
+    cells = list(dict.fromkeys(c for f in args.factors for c in levels_of(f, args).values()))
+    return [WeightingRun(c, m, s, args.steps, bins) for s in args.seed_list for c in cells for m in METRICS]
+
+
+# -------------------------------------------------------------------------------------- analysis
+def _horizon_bins(run: WeightingRun, minutes: float) -> int | None:
+    n = int(round(minutes * STEPS_PER_MIN / run.bins))
+    return n if 1 <= n <= run.steps // run.bins else None
+
+
+def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
+    """Per factor level: each metric's areas and time to level over seeds, and the paired effects."""
+    from benchmarks import stats
+
+    runs = plan(args)
+    records = {r.name: sweep.load_record(r, args.out, data_only=()) for r in runs}
+    missing = [n for n, rec in records.items() if rec is None]
+    if missing:
+        raise FileNotFoundError(f"{len(missing)} runs have no complete record in {args.out / 'runs'} "
+                                f"(first: {missing[0]}); run them first (without --replot)")
+    bins = runs[0].bins
+    horizons = [h for h in HORIZONS_MIN if _horizon_bins(runs[0], h)] or [args.minutes]
+    window_bins = max(1, int(round(LEVEL_WINDOW_MIN * STEPS_PER_MIN / bins)))
+    window_bins = min(window_bins, args.steps // bins)
+    result: dict[str, Any] = {"factors": {}, "horizons_min": horizons, "level": args.level,
+                              "level_window_min": window_bins * bins / STEPS_PER_MIN, "seeds": args.seed_list,
+                              "minutes": args.minutes, "bin_epochs": bins, "codes": _codes(records)}
+    for factor in args.factors:
+        out_levels = {}
+        for label, cell in levels_of(factor, args).items():
+            per_metric: dict[str, Any] = {}
+            for m in METRICS:
+                rs = [WeightingRun(cell, m, s, args.steps, bins) for s in args.seed_list]
+                curves = {q: np.array([records[r.name]["bins"][q] for r in rs]) for q in ("collision", "motor_current")}
+                areas = {q: {f"{h:g}": stats.area_under_curve(c, _horizon_bins(rs[0], h) or c.shape[1]).tolist()
+                             for h in horizons} for q, c in curves.items()}
+                ends = (np.arange(curves["collision"].shape[1]) + 1) * bins
+                reach = [stats.sustained_threshold(ends, c, window_bins, args.level, args.steps)
+                         for c in curves["collision"]]
+                per_metric[m] = {"areas": areas, "time_to_level_epochs": [int(t) if ok else None for t, ok in reach],
+                                 "curves": {q: c.mean(axis=0).tolist() for q, c in curves.items()},
+                                 "wall_time_s": [records[r.name]["wall_time_s"] for r in rs]}
+            effects = {}
+            for q in ("collision", "motor_current"):
+                for h in horizons:
+                    x = np.array(per_metric["correlation"]["areas"][q][f"{h:g}"])
+                    y = np.array(per_metric["euclidean"]["areas"][q][f"{h:g}"])
+                    mean, lo, hi = stats.paired_difference(x, y, reps=reps)
+                    p, plo, phi = stats.probability_of_improvement(-x, -y, reps=reps)
+                    effects[f"{q}_auc{h:g}"] = {"difference": mean, "low": lo, "high": hi,
+                                                "p_improvement": p, "p_low": plo, "p_high": phi,
+                                                "seeds_correlation_lower": int(np.sum(x < y)), "seeds": int(x.size)}
+            out_levels[label] = {"cell": cell_key(cell), "metrics": per_metric, "effects": effects,
+                                 "default": cell == DEFAULT}
+        result["factors"][factor] = out_levels
+    return result
+
+
+def _codes(records: dict[str, dict[str, Any] | None]) -> list[dict[str, str]]:
+    codes = {tuple(sorted((k, v.get("sha256")) for k, v in (rec.get("code") or {}).items()))
+             for rec in records.values() if rec}
+    return [dict(c) for c in sorted(codes)]
+
+
+def headline_key(result: dict[str, Any]) -> str:
+    h = HEADLINE_MIN if HEADLINE_MIN in result["horizons_min"] else result["horizons_min"][0]
+    return f"collision_auc{h:g}"
+
+
+def _fmt(e: dict[str, Any], f: str = ".4f") -> str:
+    return f"{e['difference']:+{f}} [{e['low']:+{f}}, {e['high']:+{f}}]"
+
+
+def _mean(values: list[float | None], f: str = ".4f") -> str:
+    v = [x for x in values if x is not None]
+    return f"{np.mean(v):{f}}" if v else "-"
+
+
+def report(result: dict[str, Any]) -> str:
+    """weighting.md: per factor level, each metric's collision area, the paired effects and P(improvement)."""
+    key = headline_key(result)
+    h = key.split("auc")[1]
+    hs = result["horizons_min"]
+    lines = ["# When does the weighting help? Correlation against Euclidean matching", "",
+             f"{len(result['seeds'])} seeds per cell, {result['minutes']:g} simulated minutes per run. Areas: mean "
+             f"collision rate (or current, A) per epoch over the first N minutes. Effect: correlation - Euclidean, "
+             f"paired by seed, mean [95 % bootstrap interval]; negative = correlation better. P: probability that "
+             f"a correlation run has the lower area (rliable's probability of improvement) [95 % interval]. "
+             f"Time to level: first epoch from which the trailing {result['level_window_min']:g}-minute collision "
+             f"rate stays at or below {result['level']:g} (mean over the seeds that reach it; reached/seeds).", "",
+             ]
+    header = (["factor", "level", f"collision, first {h} min: corr / Eucl", "effect", "P(corr better)"]
+              + [f"effect, collision {x:g} min" for x in hs if f"{x:g}" != h]
+              + [f"effect, current {h} min", "time to level: corr / Eucl"])
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for factor, levels in result["factors"].items():
+        for label, v in levels.items():
+            m, e = v["metrics"], v["effects"]
+            ttl = []
+            for name in METRICS:
+                t = m[name]["time_to_level_epochs"]
+                ttl.append(f"{_mean(t, '.0f')} ({sum(x is not None for x in t)}/{len(t)})")
+            row = [factor, label + (" (default)" if v["default"] else ""),
+                   f"{np.mean(m['correlation']['areas']['collision'][h]):.4f} / "
+                   f"{np.mean(m['euclidean']['areas']['collision'][h]):.4f}",
+                   _fmt(e[key]), f"{e[key]['p_improvement']:.2f} [{e[key]['p_low']:.2f}, {e[key]['p_high']:.2f}]"]
+            row += [_fmt(e[f"collision_auc{x:g}"]) for x in hs if f"{x:g}" != h]
+            row += [_fmt(e[f"motor_current_auc{h}"]), " / ".join(ttl)]
+            lines.append("| " + " | ".join(row) + " |")
+    lines += ["", f"Code: {len(result['codes'])} version(s) of esmc_agent/robotino_env made these runs."]
+    return "\n".join(lines) + "\n"
+
+
+def plot_effects(result: dict[str, Any], path: Path) -> Path:
+    """One row per factor level: the headline effect with its interval; the default level marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    key = headline_key(result)
+    rows = [(f, label, v) for f, levels in result["factors"].items() for label, v in levels.items() if not v["default"]]
+    default = next((label, v) for levels in result["factors"].values() for label, v in levels.items() if v["default"])
+    rows.insert(0, ("default", "v1, raw input, k 10, W 100, H 3", default[1]))  # once, at the top
+    fig, ax = plt.subplots(figsize=(7.5, 0.32 * len(rows) + 1.6))
+    y = np.arange(len(rows))[::-1]
+    for yi, (f, label, v) in zip(y, rows):
+        e = v["effects"][key]
+        color = "tab:gray" if v["default"] else ("tab:green" if e["high"] < 0 else "tab:red" if e["low"] > 0
+                                                 else "tab:blue")
+        ax.errorbar(e["difference"], yi, xerr=[[e["difference"] - e["low"]], [e["high"] - e["difference"]]],
+                    fmt="o", color=color, capsize=3)
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_yticks(y, [f"{f}: {label}" for f, label, v in rows], fontsize=8)
+    ax.set_xlabel(f"collision-rate area, first {key.split('auc')[1]} min: correlation - Euclidean "
+                  "(negative: correlation better)", fontsize=8)
+    ax.set_title(f"When does the weighting help? {len(result['seeds'])} paired seeds per cell, 95 % intervals",
+                 fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def plot_curves(result: dict[str, Any], path: Path, n: int = 4) -> Path:
+    """Per-minute collision rate of both metrics (mean over seeds) in the default cell and the ``n - 1``
+    cells with the largest absolute headline effect."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    key = headline_key(result)
+    rows = [(f, label, v) for f, levels in result["factors"].items() for label, v in levels.items()]
+    default = next(r for r in rows if r[2]["default"])
+    others = sorted((r for r in rows if not r[2]["default"]), key=lambda r: -abs(r[2]["effects"][key]["difference"]))
+    chosen = [default] + others[: n - 1]
+    fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 2.8), sharey=True, squeeze=False)
+    minutes = result["bin_epochs"] / STEPS_PER_MIN
+    for ax, (f, label, v) in zip(axes[0], chosen):
+        for m, color in zip(METRICS, ("tab:blue", "tab:orange")):
+            c = np.array(v["metrics"][m]["curves"]["collision"])
+            ax.plot((np.arange(c.size) + 1) * minutes, c, color=color, label=m)
+        ax.set_title("default" if v["default"] else f"{f}: {label}", fontsize=9)
+        ax.set_xlabel("simulated minutes", fontsize=8)
+    axes[0][0].set_ylabel("collision rate per bin (mean over seeds)", fontsize=8)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def write_outputs(args: WeightingArgs, result: dict[str, Any]) -> list[Path]:
+    out = Path(args.out)
+    payload = {**result, "config": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(args).items()},
+               "versions": library_versions()}
+    return [write_json(out / "weighting.json", payload), write_text(out / "weighting.md", report(result)),
+            plot_effects(result, out / "weighting.png"), plot_curves(result, out / "weighting_curves.png")]
+
+
+def main(args: WeightingArgs, jobs: int = 1, progress: bool = True, backend: str = "process", address: str | None = None,
+         runtime_env: dict[str, Any] | None = None, replot: bool = False) -> dict[str, Any]:
+    timing = {}
+    if not replot:
+        runs = plan(args)
+        t0 = time.perf_counter()
+        sweep.execute(runs, Path(args.out), jobs, backend, address, progress, runtime_env=runtime_env,
+                      describe=lambda rec: f"{rec['wall_time_s']:.1f} s ({rec['epochs_per_s']:.0f} epochs/s)")
+        timing["runs_s"] = time.perf_counter() - t0
+    result = analyse(args)
+    result["timing"] = timing
+    paths = write_outputs(args, result)
+    key = headline_key(result)
+    for factor, levels in result["factors"].items():
+        for label, v in levels.items():
+            e = v["effects"][key]
+            print(f"{factor:16s} {label:14s} {key}: {_fmt(e)}  P(corr better) {e['p_improvement']:.2f}")
+    if timing:
+        print(f"runs: {timing['runs_s']:.1f} s")
+    print("wrote", ", ".join(str(p) for p in paths))
+    return result
+
+
+__all__ = ["FACTORS", "WeightingArgs", "WeightingRun", "analyse", "main", "plan"]

@@ -214,6 +214,24 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray, reps: int = 10_000,
     return (float(_p_improve(x, y)), *_percentile_interval(_p_improve(xb, yb), confidence))
 
 
+def paired_probability_of_improvement(x: np.ndarray, y: np.ndarray, reps: int = 10_000, confidence: float = 0.95,
+                                      seed: int = 0) -> tuple[float, float, float]:
+    """The paired form of the probability of improvement: the share of pairs (x_i, y_i), run i of both on
+    the same seed, in which X's score is higher, ties counted half; with a percentile interval from
+    resampling the pairs. Where a seed fixes much of a run (start pose, noise), the unpaired form
+    compares across seeds and lets their spread hide a consistent difference. For a lower-is-better
+    score pass its negative.
+
+    :return: (P, low, high).
+    """
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if x.ndim != 1 or x.shape != y.shape or not x.size:
+        raise ValueError("x and y must be equal-length, non-empty 1-D arrays of paired scores")
+    win = (x > y) + 0.5 * (x == y)
+    idx = np.random.default_rng(seed).integers(0, x.size, size=(reps, x.size))
+    return (float(win.mean()), *_percentile_interval(win[idx].mean(axis=1), confidence))
+
+
 def performance_profile(scores: np.ndarray, taus: np.ndarray, reps: int = 2_000, confidence: float = 0.95,
                         seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """rliable's performance profile (run-score distribution): the share of runs whose score is above

@@ -126,3 +126,15 @@ def test_performance_profile_hand_values():
     np.testing.assert_allclose(share, [1.0, 0.75, 0.25, 0.0])  # strictly above tau
     assert np.all(lo <= share) and np.all(share <= hi)
     assert lo[0] == hi[0] == 1.0 and lo[-1] == hi[-1] == 0.0
+
+
+def test_paired_probability_of_improvement_by_hand():
+    # pairs (1, 0) win, (2, 2) tie, (3, 4) loss: (1 + 0.5 + 0) / 3
+    p, lo, hi = stats.paired_probability_of_improvement(np.array([1.0, 2.0, 3.0]), np.array([0.0, 2.0, 4.0]), reps=4000)
+    assert p == pytest.approx(0.5) and 0.0 <= lo < 0.5 < hi <= 1.0
+    # better on every pair, whatever the spread across pairs: 1 (the unpaired form gives 0.75 here)
+    x, y = np.array([0.06, 0.04]), np.array([0.07, 0.05])
+    assert stats.paired_probability_of_improvement(-x, -y) == (1.0, 1.0, 1.0)
+    assert stats.probability_of_improvement(-x, -y)[0] == pytest.approx(0.75)
+    with pytest.raises(ValueError):
+        stats.paired_probability_of_improvement(np.array([1.0, 2.0]), np.array([1.0]))

@@ -36,6 +36,10 @@ def test_distractors_are_appended_in_bounds_named_and_seeded():
     assert abs(d.var() - 1 / 12) < 0.02
     # a stream of its own: not the env's generator seeded with the same seed (PCG64 of SeedSequence(5))
     assert not np.allclose(d[0], np.random.default_rng(5).uniform(0.0, 1.0, 4).astype(np.float32))
+    # the env's own streams are untouched: its 16 channels as without the wrapper
+    plain = gym.make("RobotinoBox-v1")
+    plain.reset(seed=5)
+    np.testing.assert_array_equal(np.array(second)[:, :16], np.array([plain.step(i % 4)[0] for i in range(40)]))
     # independent of the channels: no correlation with IR1 beyond chance over these epochs
     assert abs(np.corrcoef(d[:, 0], np.array(first)[:, 7])[0, 1]) < 0.5
 
@@ -108,40 +112,65 @@ def _fake(out: Path, args: W.WeightingArgs, bins: dict[tuple[str, str, int], lis
 
 
 def test_analysis_numbers_by_hand(tmp_path):
-    # 20 minutes, one-minute bins; two seeds; the default cell and distractors=8
+    # 20 minutes in one-minute bins of 120 epochs; two seeds; the default cell and distractors=8
     args = W.WeightingArgs(seeds=2, minutes=20.0, factors=("distractors",), out=tmp_path, quick=True)
-    low, high = [0.04] * 20, [0.10] * 10 + [0.02] * 10
-    bins = {("default", "correlation", 0): low, ("default", "euclidean", 0): high,
-            ("default", "correlation", 1): high, ("default", "euclidean", 1): high,
-            ("distractors=8", "correlation", 0): low, ("distractors=8", "euclidean", 0): low,
-            ("distractors=8", "correlation", 1): low, ("distractors=8", "euclidean", 1): high}
+    A = [0.04] * 20  # areas: 10 min 0.04, 20 min 0.04; under 0.05 from the first full window (epoch 1200)
+    B = [0.10] * 10 + [0.02] * 10  # 0.10, 0.06; trailing mean 0.10 - 0.008 k <= 0.05 from k = 7: epoch 2040
+    C = [0.05] * 20  # 0.05, 0.05; at the level counts: 1200
+    D = [0.10] * 10 + [0.04] * 10  # 0.10, 0.07; 0.10 - 0.006 k <= 0.05 from k = 9: epoch 2280
+    E = [0.0] * 10 + [0.2] * 5 + [0.0] * 5  # 0.00, 0.05; crosses at 1200 but the last window is 0.10: never
+    bins = {("default", "correlation", 0): A, ("default", "euclidean", 0): B,
+            ("default", "correlation", 1): E, ("default", "euclidean", 1): B,
+            ("distractors=8", "correlation", 0): A, ("distractors=8", "euclidean", 0): C,
+            ("distractors=8", "correlation", 1): B, ("distractors=8", "euclidean", 1): D}
     _fake(tmp_path, args, bins)
     result = W.analyse(args, reps=2000)
     assert result["horizons_min"] == [10.0, 20.0]
     d = result["factors"]["distractors"]["0"]
     assert d["default"]
-    # areas: low 0.04 over 10 and 20 min; high 0.10 over 10 min, (10 * 0.10 + 10 * 0.02) / 20 = 0.06 over 20
-    assert d["metrics"]["correlation"]["areas"]["collision"]["10"] == pytest.approx([0.04, 0.10])
+    assert d["metrics"]["correlation"]["areas"]["collision"]["10"] == pytest.approx([0.04, 0.0])
     assert d["metrics"]["euclidean"]["areas"]["collision"]["20"] == pytest.approx([0.06, 0.06])
     e = d["effects"]["collision_auc20"]
-    assert e["difference"] == pytest.approx(((0.04 - 0.06) + 0.0) / 2)  # paired by seed
-    assert e["seeds_correlation_lower"] == 1 and e["seeds"] == 2
-    # P(corr lower): corr areas (0.04, 0.06) against Eucl (0.06, 0.06): two wins, two ties -> (1 + 1 + 0.5 + 0.5) / 4
-    assert e["p_improvement"] == pytest.approx(0.75)
-    assert d["effects"]["motor_current_auc20"]["difference"] == pytest.approx(-0.001)
-    e8 = result["factors"]["distractors"]["8"]["effects"]["collision_auc10"]
-    assert e8["difference"] == pytest.approx((0.0 + (0.04 - 0.10)) / 2)
-    assert e8["p_improvement"] == pytest.approx(stats.probability_of_improvement(-np.array([0.04, 0.04]),
-                                                                                 -np.array([0.04, 0.10]))[0])
-    assert e8["p_improvement"] == pytest.approx((0.5 + 1 + 0.5 + 1) / 4)
-    # time to level 0.05 with a 10-minute window: low is under it from the first full window (epoch 1200);
-    # high's trailing mean is 0.10 up to minute 10, then (k * 0.02 + (10 - k) * 0.10) / 10 <= 0.05 from k = 7
-    ttl = d["metrics"]["euclidean"]["time_to_level_epochs"]
-    assert ttl == [17 * 120, 17 * 120]
-    assert d["metrics"]["correlation"]["time_to_level_epochs"] == [10 * 120, 17 * 120]
+    assert e["difference"] == pytest.approx(((0.04 - 0.06) + (0.05 - 0.06)) / 2)  # paired by seed
+    assert (e["low"], e["high"]) == pytest.approx((-0.02, -0.01))  # two pairs: the interval is their range
+    assert e["seeds_correlation_lower"] == 2 and e["p_improvement"] == 1.0
+    assert d["effects"]["collision_auc10"]["difference"] == pytest.approx((-0.06 - 0.10) / 2)
+    assert d["effects"]["motor_current_auc20"]["difference"] == pytest.approx(-0.0015)  # current = collision / 10
+    # time to level: sustained, not the first crossing (E crosses at 1200 and comes back up: never, counted 2400)
+    assert d["metrics"]["correlation"]["time_to_level_epochs"] == [1200, 2400]
+    assert d["metrics"]["correlation"]["reached_level"] == [True, False]
+    assert d["metrics"]["euclidean"]["time_to_level_epochs"] == [2040, 2040]
+    assert d["effects"]["time_to_level"]["difference"] == pytest.approx(((1200 - 2040) + (2400 - 2040)) / 2)
+    e8 = result["factors"]["distractors"]["8"]
+    assert e8["metrics"]["euclidean"]["time_to_level_epochs"] == [1200, 2280]
+    f = e8["effects"]["collision_auc20"]
+    # correlation lower on both seeds by 0.01: paired P = 1; across seeds (0.06 against 0.05) it would be 0.75
+    assert f["difference"] == pytest.approx(-0.01) and (f["low"], f["high"]) == pytest.approx((-0.01, -0.01))
+    assert (f["p_improvement"], f["p_low"], f["p_high"]) == (1.0, 1.0, 1.0)
+    assert stats.probability_of_improvement(-np.array([0.04, 0.06]), -np.array([0.05, 0.07]))[0] == 0.75
+    g = e8["effects"]["collision_auc10"]  # a tie (0.10 both) and a win: (0.5 + 1) / 2
+    assert g["difference"] == pytest.approx(-0.005) and g["p_improvement"] == pytest.approx(0.75)
     md = W.report(result)
-    assert "| distractors | 8 | 0.0400 / 0.0500 | -0.0100 [" in md  # first 20 min: 0.04 / mean(0.04, 0.06)
-    assert "1620 (2/2) / 2040 (2/2)" in md  # time to level: mean of 1200 and 2040 / 2040
+    assert "| distractors | 8 | 0.0500 / 0.0600 | -0.0100 [-0.0100, -0.0100] | 1.00 [1.00, 1.00] |" in md
+    assert "| 1800 (1/2) / 2040 (2/2) | -240 [" in md  # time to level, never counted as 2400; its paired effect
+
+
+def test_collision_and_current_from_the_utility_terms_by_hand():
+    # bumper term -1 = a collision epoch; motor_avg = -0.2 * (sum of three currents) -> mean current
+    q = W.per_epoch({"utility_terms.bumper": np.array([-1.0, 0.0]), "utility_terms.motor_avg": np.array([-0.3, -0.06])})
+    np.testing.assert_allclose(q["collision"], [1.0, 0.0])
+    np.testing.assert_allclose(q["motor_current"], [0.5, 0.1])
+
+
+def test_agent_knobs_reach_the_agent(tmp_path):
+    """k and H bound the number of similar eSMCs: at most k per history length, H + 1 lengths."""
+    most = {}
+    for key, cell in (("default", W.DEFAULT), ("k=5", W.FACTORS["k"]["5"]), ("history=1", W.FACTORS["history"]["1"])):
+        run = W.WeightingRun(cell, "correlation", 0, 80, 10)
+        W.run_weighting(run, tmp_path)
+        most[key] = np.loadtxt(tmp_path / "runs" / f"{run.name}.csv", delimiter=",", skiprows=1)[:, 5].max()
+    assert most["k=5"] <= 5 * 4 and most["history=1"] <= 10 * 2
+    assert most["default"] > 20
 
 
 def test_analysis_refuses_missing_runs(tmp_path):
@@ -161,12 +190,12 @@ def test_quick_study_runs_resumes_and_replots(tmp_path, capsys):
     for f in ("weighting.json", "weighting.md", "weighting.png", "weighting_curves.png"):
         assert (out / f).stat().st_size > 0
     rec = json.loads((out / "runs" / names[0]).read_text())
-    assert len(rec["bins"]["collision"]) == 4  # 60 epochs in bins of 15
+    assert len(rec["bins"]["collision"]) == 8  # 60 epochs in eight bins of 7 (the last 4 epochs in none)
     csv = (out / "runs" / rec["files"]["csv"]).read_text().splitlines()
     assert len(csv) == 61 and csv[0].startswith("epoch,action,utility,collision")
     # the record's bins are the CSV's epochs, averaged
     col = np.loadtxt(out / "runs" / rec["files"]["csv"], delimiter=",", skiprows=1)[:, 3]
-    np.testing.assert_allclose(rec["bins"]["collision"], col.reshape(4, 15).mean(axis=1))
+    np.testing.assert_allclose(rec["bins"]["collision"], col[:56].reshape(8, 7).mean(axis=1))
     capsys.readouterr()
     again = cli.main(argv)  # resume: nothing runs, same numbers
     assert "16 complete (skipped), 0 to run" in capsys.readouterr().out
@@ -177,8 +206,16 @@ def test_quick_study_runs_resumes_and_replots(tmp_path, capsys):
     assert replot["factors"] == result["factors"]
 
 
-def test_weighting_refuses_figures_and_one_seed(tmp_path):
-    with pytest.raises(SystemExit):
-        cli.main(["weighting", "fig4"])
-    with pytest.raises(SystemExit):
-        cli.main(["weighting", "--seeds", "1", "--out", str(tmp_path)])
+def test_weighting_refuses_figures_one_seed_and_a_negative_seed(tmp_path):
+    for argv in (["weighting", "fig4"], ["fig4", "weighting"], ["weighting", "--seeds", "1", "--out", str(tmp_path)],
+                 ["weighting", "--first-seed", "-1", "--out", str(tmp_path)]):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_an_output_folder_named_like_a_command_is_a_folder(tmp_path):
+    out = tmp_path / "weighting"
+    args, options = cli.parse_weighting(["weighting", "--out", str(out), "--quick"])
+    assert args.out == out and args.quick and options["replot"] is False
+    assert cli.parse_args(["fig4", "--out", "weighting"]).out == Path("weighting")

@@ -101,6 +101,8 @@ def parse_weighting(argv: list[str]):
     given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in ns.items()
              if v is not None and k in ("seeds", "first_seed", "minutes", "factors", "level", "out")}
     args = replace(d, **{**(W.QUICK if ns["quick"] else {}), **given}, quick=ns["quick"])
+    if args.first_seed < 0:
+        p.error("--first-seed must be at least 0")
     if args.seeds < 2:
         p.error("--seeds must be at least 2 (the effects are paired differences over seeds)")
     if ns["jobs"] < 1:
@@ -125,9 +127,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     import sys
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    if "weighting" in argv:
-        if any(a in FIGURES + ("all",) for a in argv):
-            raise SystemExit("python -m benchmarks.paper: weighting is a study of its own; run it without figures")
+    if argv[:1] == ["weighting"]:  # the study has a command line of its own (it takes no figures)
         from benchmarks.paper import weighting
 
         args, options = parse_weighting(argv)

@@ -18,15 +18,21 @@ The factors (:data:`FACTORS`):
 - ``ir_noise``: 0, 10 % (default), 30 % relative sigma; ``current_noise``: 0, 0.02 A (default), 0.06 A.
 - ``ir_levels``: IR1-IR9 at 3 and 10 levels (``QuantizeObservation``) against continuous (default).
 - ``k`` 5, 10, 20; ``window`` (W) 25, 100, 400; ``history`` (H) 1, 2, 3.
-- ``arena``: the default 1.5 x 0.9 m box and one of twice its area (each side x sqrt 2).
+
+With distractors the agent names its channels ``obs[i]``: it reads names from the unwrapped env.
+- ``arena``: the default 1.5 x 0.9 m box and one of twice its area (each side x sqrt 2; the area the
+  robot's centre can reach grows 2.6 times, and from the middle the short walls are then beyond IR range).
 - ``drive``: v1 (default) against v0.
 
 Measures (per run, from the env's utility terms): the collision rate (bumper epochs) and the mean motor
 current, binned per simulated minute; the area under each curve over the first 10, 20 and 80 minutes
 (the mean per epoch up to then); the first epoch from which the trailing 10-minute collision rate stays
 at or below ``--level`` (0.05). Per cell: the paired difference correlation - Euclidean of each area
-(mean over seeds, 95 % bootstrap interval over the pairs; negative: correlation better) and rliable's
-probability that a correlation run beats a Euclidean one (lower area better).
+(mean over seeds, 95 % bootstrap interval over the pairs; negative: correlation better), the paired
+probability of improvement (the share of seeds on which correlation has the lower area, ties half,
+interval over the pairs: a seed fixes the start pose and the env's noise, so pairs are compared, not
+runs across seeds), and the paired difference of the time to level (a run that never gets there
+counts as the run's length).
 
 Output in ``--out`` (default ``results/weighting``): ``runs/`` (per run a CSV of its epochs and a JSON
 record with the per-minute bins; resumable, same layout as the paper's runs), ``weighting.json``,
@@ -236,13 +242,15 @@ QUICK = {"seeds": 2, "minutes": 1.0, "factors": QUICK_FACTORS, "out": Path("resu
 def levels_of(factor: str, args: WeightingArgs) -> dict[str, Cell]:
     levels = FACTORS[factor]
     if args.quick:
-        return {k: v for k, v in levels.items() if k in QUICK_LEVELS.get(factor, (DEFAULT_LEVEL[factor],))}
+        first_other = next(k for k, v in levels.items() if v != DEFAULT)
+        keep = QUICK_LEVELS.get(factor, (DEFAULT_LEVEL[factor], first_other))
+        return {k: v for k, v in levels.items() if k in keep}
     return levels
 
 
 def plan(args: WeightingArgs) -> list[WeightingRun]:
     """Every run the chosen factors need, each cell once (the default cell is shared), seed-major."""
-    bins = STEPS_PER_MIN if args.steps >= STEPS_PER_MIN else max(1, args.steps // 4)
+    bins = STEPS_PER_MIN if args.steps >= 10 * STEPS_PER_MIN else max(1, args.steps // 8)
     cells = list(dict.fromkeys(c for f in args.factors for c in levels_of(f, args).values()))
     return [WeightingRun(c, m, s, args.steps, bins) for s in args.seed_list for c in cells for m in METRICS]
 
@@ -264,7 +272,8 @@ def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
         raise FileNotFoundError(f"{len(missing)} runs have no complete record in {args.out / 'runs'} "
                                 f"(first: {missing[0]}); run them first (without --replot)")
     bins = runs[0].bins
-    horizons = [h for h in HORIZONS_MIN if _horizon_bins(runs[0], h)] or [args.minutes]
+    covered = (args.steps // bins) * bins / STEPS_PER_MIN  # whole bins only
+    horizons = [h for h in HORIZONS_MIN if _horizon_bins(runs[0], h)] or [covered]
     window_bins = max(1, int(round(LEVEL_WINDOW_MIN * STEPS_PER_MIN / bins)))
     window_bins = min(window_bins, args.steps // bins)
     result: dict[str, Any] = {"factors": {}, "horizons_min": horizons, "level": args.level,
@@ -282,7 +291,8 @@ def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
                 ends = (np.arange(curves["collision"].shape[1]) + 1) * bins
                 reach = [stats.sustained_threshold(ends, c, window_bins, args.level, args.steps)
                          for c in curves["collision"]]
-                per_metric[m] = {"areas": areas, "time_to_level_epochs": [int(t) if ok else None for t, ok in reach],
+                per_metric[m] = {"areas": areas, "time_to_level_epochs": [int(t) for t, _ in reach],
+                                 "reached_level": [bool(ok) for _, ok in reach],
                                  "curves": {q: c.mean(axis=0).tolist() for q, c in curves.items()},
                                  "wall_time_s": [records[r.name]["wall_time_s"] for r in rs]}
             effects = {}
@@ -291,10 +301,15 @@ def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
                     x = np.array(per_metric["correlation"]["areas"][q][f"{h:g}"])
                     y = np.array(per_metric["euclidean"]["areas"][q][f"{h:g}"])
                     mean, lo, hi = stats.paired_difference(x, y, reps=reps)
-                    p, plo, phi = stats.probability_of_improvement(-x, -y, reps=reps)
+                    p, plo, phi = stats.paired_probability_of_improvement(-x, -y, reps=reps)
                     effects[f"{q}_auc{h:g}"] = {"difference": mean, "low": lo, "high": hi,
                                                 "p_improvement": p, "p_low": plo, "p_high": phi,
                                                 "seeds_correlation_lower": int(np.sum(x < y)), "seeds": int(x.size)}
+            tx = np.array(per_metric["correlation"]["time_to_level_epochs"], dtype=np.float64)
+            ty = np.array(per_metric["euclidean"]["time_to_level_epochs"], dtype=np.float64)
+            mean, lo, hi = stats.paired_difference(tx, ty, reps=reps)
+            effects["time_to_level"] = {"difference": mean, "low": lo, "high": hi,
+                                        "seeds_correlation_lower": int(np.sum(tx < ty)), "seeds": int(tx.size)}
             out_levels[label] = {"cell": cell_key(cell), "metrics": per_metric, "effects": effects,
                                  "default": cell == DEFAULT}
         result["factors"][factor] = out_levels
@@ -316,11 +331,6 @@ def _fmt(e: dict[str, Any], f: str = ".4f") -> str:
     return f"{e['difference']:+{f}} [{e['low']:+{f}}, {e['high']:+{f}}]"
 
 
-def _mean(values: list[float | None], f: str = ".4f") -> str:
-    v = [x for x in values if x is not None]
-    return f"{np.mean(v):{f}}" if v else "-"
-
-
 def report(result: dict[str, Any]) -> str:
     """weighting.md: per factor level, each metric's collision area, the paired effects and P(improvement)."""
     key = headline_key(result)
@@ -330,27 +340,26 @@ def report(result: dict[str, Any]) -> str:
              f"{len(result['seeds'])} seeds per cell, {result['minutes']:g} simulated minutes per run. Areas: mean "
              f"collision rate (or current, A) per epoch over the first N minutes. Effect: correlation - Euclidean, "
              f"paired by seed, mean [95 % bootstrap interval]; negative = correlation better. P: probability that "
-             f"a correlation run has the lower area (rliable's probability of improvement) [95 % interval]. "
-             f"Time to level: first epoch from which the trailing {result['level_window_min']:g}-minute collision "
-             f"rate stays at or below {result['level']:g} (mean over the seeds that reach it; reached/seeds).", "",
+             f"correlation has the lower area on a seed (paired probability of improvement, ties half) [95 % interval "
+             f"over the pairs]. Time to level: first epoch from which the trailing {result['level_window_min']:g}-"
+             f"minute collision rate stays at or below {result['level']:g}, mean over seeds with a run that never "
+             f"gets there counted as its length (reached/seeds), and its paired effect.", "",
              ]
     header = (["factor", "level", f"collision, first {h} min: corr / Eucl", "effect", "P(corr better)"]
               + [f"effect, collision {x:g} min" for x in hs if f"{x:g}" != h]
-              + [f"effect, current {h} min", "time to level: corr / Eucl"])
+              + [f"effect, current {h} min", "time to level: corr / Eucl", "effect, time to level"])
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for factor, levels in result["factors"].items():
         for label, v in levels.items():
             m, e = v["metrics"], v["effects"]
-            ttl = []
-            for name in METRICS:
-                t = m[name]["time_to_level_epochs"]
-                ttl.append(f"{_mean(t, '.0f')} ({sum(x is not None for x in t)}/{len(t)})")
+            ttl = [f"{np.mean(m[name]['time_to_level_epochs']):.0f} ({sum(m[name]['reached_level'])}/"
+                   f"{len(m[name]['reached_level'])})" for name in METRICS]
             row = [factor, label + (" (default)" if v["default"] else ""),
                    f"{np.mean(m['correlation']['areas']['collision'][h]):.4f} / "
                    f"{np.mean(m['euclidean']['areas']['collision'][h]):.4f}",
                    _fmt(e[key]), f"{e[key]['p_improvement']:.2f} [{e[key]['p_low']:.2f}, {e[key]['p_high']:.2f}]"]
             row += [_fmt(e[f"collision_auc{x:g}"]) for x in hs if f"{x:g}" != h]
-            row += [_fmt(e[f"motor_current_auc{h}"]), " / ".join(ttl)]
+            row += [_fmt(e[f"motor_current_auc{h}"]), " / ".join(ttl), _fmt(e["time_to_level"], ".0f")]
             lines.append("| " + " | ".join(row) + " |")
     lines += ["", f"Code: {len(result['codes'])} version(s) of esmc_agent/robotino_env made these runs."]
     return "\n".join(lines) + "\n"

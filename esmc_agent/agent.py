@@ -548,5 +548,15 @@ def _check_env(env: gym.Env, obs_space: spaces.Box, action_space: spaces.Discret
 
 
 def _names(env: gym.Env, attr: str) -> Sequence[str] | None:
-    names = getattr(getattr(env, "unwrapped", env), attr, None)
+    """The env's names of its channels or movements: the outermost wrapper's that has them (a wrapper
+    that adds channels names them), else the unwrapped env's; None where nothing has them."""
+    names = None
+    getter = getattr(env, "get_wrapper_attr", None)
+    if getter is not None:
+        try:
+            names = getter(attr)
+        except AttributeError:
+            names = None
+    if names is None:
+        names = getattr(getattr(env, "unwrapped", env), attr, None)
     return None if names is None else tuple(str(n) for n in names)

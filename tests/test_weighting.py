@@ -219,3 +219,12 @@ def test_an_output_folder_named_like_a_command_is_a_folder(tmp_path):
     args, options = cli.parse_weighting(["weighting", "--out", str(out), "--quick"])
     assert args.out == out and args.quick and options["replot"] is False
     assert cli.parse_args(["fig4", "--out", "weighting"]).out == Path("weighting")
+
+
+def test_the_agent_takes_the_channel_names_of_the_wrapper_that_adds_them():
+    from esmc_agent import ESMCAgent
+
+    agent = ESMCAgent(DistractorChannels(gym.make("RobotinoBox-v1"), 2), seed=0)
+    assert agent.channel_names[-3:] == ("IR9", "D1", "D2")
+    quantized = ESMCAgent(W.make_env(W.FACTORS["ir_levels"]["3"], 10), seed=0)  # no names of its own: the env's
+    assert quantized.channel_names == tuple(robotino_env.CHANNEL_NAMES)

@@ -18,8 +18,6 @@ The factors (:data:`FACTORS`):
 - ``ir_noise``: 0, 10 % (default), 30 % relative sigma; ``current_noise``: 0, 0.02 A (default), 0.06 A.
 - ``ir_levels``: IR1-IR9 at 3 and 10 levels (``QuantizeObservation``) against continuous (default).
 - ``k`` 5, 10, 20; ``window`` (W) 25, 100, 400; ``history`` (H) 1, 2, 3.
-
-With distractors the agent names its channels ``obs[i]``: it reads names from the unwrapped env.
 - ``arena``: the default 1.5 x 0.9 m box and one of twice its area (each side x sqrt 2; the area the
   robot's centre can reach grows 2.6 times, and from the middle the short walls are then beyond IR range).
 - ``drive``: v1 (default) against v0.

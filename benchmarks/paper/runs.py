@@ -193,6 +193,15 @@ def _epoch_columns(log: dict[str, np.ndarray], channels: tuple[str, ...], rows: 
     return cols
 
 
+def learn(agent, steps: int, name: str, progress: int | Callable[[int, int], None] | None = None) -> None:
+    """``agent.learn(steps)`` with the sweep's progress bar (one tick an epoch)."""
+    bar = sweep.ProgressBar(steps, name, progress, unit="epoch")
+    try:
+        agent.learn(steps, callback=lambda a: bar.update())
+    finally:
+        bar.close()
+
+
 def run_base(run: BaseRun, out: str, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Learn; write the per-epoch CSV, the agent (correlation/raw), then the JSON record (last)."""
     from esmc_agent import ESMCAgent
@@ -200,11 +209,7 @@ def run_base(run: BaseRun, out: str, progress: int | Callable[[int, int], None] 
     t0 = time.perf_counter()
     env = make_env(run.input, run.steps, run.env_id)
     agent = ESMCAgent(env, metric=run.metric, seed=run.seed)  # seed also seeds the env's first reset
-    bar = sweep.ProgressBar(run.steps, run.name, progress, unit="epoch")
-    try:
-        agent.learn(run.steps, callback=lambda a: bar.update())
-    finally:
-        bar.close()
+    learn(agent, run.steps, run.name, progress)
     wall = time.perf_counter() - t0
     log = agent.log.as_arrays()
     f = files(run, Path(out))

@@ -52,7 +52,7 @@ import numpy as np
 from benchmarks import sweep
 from benchmarks.common import library_versions, save_figure, write_json, write_text
 from benchmarks.paper.config import STEPS_PER_MIN
-from benchmarks.paper.runs import write_csv
+from benchmarks.paper.runs import learn, write_csv
 
 METRICS = ("correlation", "euclidean")
 DEFAULT_ENV = "RobotinoBox-v1"
@@ -186,11 +186,7 @@ def run_weighting(run: WeightingRun, out: Path, progress: int | Callable[[int, i
     t0 = time.perf_counter()
     env = make_env(run.cell, run.steps)
     agent = ESMCAgent(env, metric=run.metric, seed=run.seed, **dict(run.cell.agent))
-    bar = sweep.ProgressBar(run.steps, run.name, progress, unit="epoch")
-    try:
-        agent.learn(run.steps, callback=lambda a: bar.update())
-    finally:
-        bar.close()
+    learn(agent, run.steps, run.name, progress)
     wall = time.perf_counter() - t0
     env.close()
     log = agent.log.as_arrays()

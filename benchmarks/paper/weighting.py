@@ -40,6 +40,7 @@ cells with the largest effects).
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -311,9 +312,8 @@ def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
 
 
 def _codes(records: dict[str, dict[str, Any] | None]) -> list[dict[str, str]]:
-    codes = {tuple(sorted((k, v.get("sha256")) for k, v in (rec.get("code") or {}).items()))
-             for rec in records.values() if rec}
-    return [dict(c) for c in sorted(codes)]
+    codes = {json.dumps(sweep.code_hashes(rec.get("code")), sort_keys=True) for rec in records.values() if rec}
+    return [json.loads(c) for c in sorted(codes)]
 
 
 def headline_key(result: dict[str, Any]) -> str:

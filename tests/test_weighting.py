@@ -1,0 +1,230 @@
+"""python -m benchmarks.paper weighting: the distractor wrapper, the cells, the analysis by hand, the quick run."""
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import robotino_env  # noqa: F401
+from benchmarks import stats
+from benchmarks.paper import cli
+from benchmarks.paper import weighting as W
+from robotino_env.wrappers import DistractorChannels
+
+
+# ------------------------------------------------------------------------------------------ the wrapper
+def test_distractors_are_appended_in_bounds_named_and_seeded():
+    env = DistractorChannels(gym.make("RobotinoBox-v1"), 4)
+    assert env.observation_space.shape == (20,)
+    assert env.channel_names[16:] == ("D1", "D2", "D3", "D4") and env.channel_names[0] == "bumper"
+    np.testing.assert_array_equal(env.observation_space.low[16:], 0.0)
+    np.testing.assert_array_equal(env.observation_space.high[16:], 1.0)
+    obs, _ = env.reset(seed=5)
+    first = [obs] + [env.step(i % 4)[0] for i in range(40)]
+    env.reset(seed=5)
+    again = [env.unwrapped.reset(seed=5)[0]]  # the env's own observation is unchanged by the wrapper
+    np.testing.assert_array_equal(again[0], first[0][:16])
+    env.reset(seed=5)
+    second = [env.step(i % 4)[0] for i in range(40)]
+    np.testing.assert_array_equal(np.array(first[1:]), np.array(second))  # same seed, same distractors
+    d = np.array(first)[:, 16:]
+    assert all(env.observation_space.contains(o) for o in first)
+    # uniform on [0, 1]: 164 draws, mean 0.5 and variance 1/12 within a few standard errors
+    assert abs(d.mean() - 0.5) < 3 * np.sqrt(1 / 12 / d.size)
+    assert abs(d.var() - 1 / 12) < 0.02
+    # a stream of its own: not the env's generator seeded with the same seed (PCG64 of SeedSequence(5))
+    assert not np.allclose(d[0], np.random.default_rng(5).uniform(0.0, 1.0, 4).astype(np.float32))
+    # the env's own streams are untouched: its 16 channels as without the wrapper
+    plain = gym.make("RobotinoBox-v1")
+    plain.reset(seed=5)
+    np.testing.assert_array_equal(np.array(second)[:, :16], np.array([plain.step(i % 4)[0] for i in range(40)]))
+    # independent of the channels: no correlation with IR1 beyond chance over these epochs
+    assert abs(np.corrcoef(d[:, 0], np.array(first)[:, 7])[0, 1]) < 0.5
+
+
+def test_normal_distractors_are_clipped_around_a_half():
+    env = DistractorChannels(gym.make("RobotinoBox-v1"), 8, distribution="normal")
+    env.reset(seed=0)
+    d = np.array([env.step(0)[0][16:] for _ in range(30)])
+    assert d.min() >= 0.0 and d.max() <= 1.0
+    assert abs(d.mean() - 0.5) < 0.05 and abs(d.std() - 1 / 6) < 0.04
+
+
+@pytest.mark.parametrize("kwargs, error", [({"n": 0}, ValueError), ({"n": True}, ValueError), ({"n": 2.0}, ValueError),
+                                           ({"n": 2, "distribution": "cauchy"}, ValueError)])
+def test_bad_distractor_arguments(kwargs, error):
+    with pytest.raises(error):
+        DistractorChannels(gym.make("RobotinoBox-v1"), **kwargs)
+
+
+# ------------------------------------------------------------------------------------------ the cells
+def test_every_cell_changes_one_thing_from_the_default():
+    assert all(W.DEFAULT in levels.values() for levels in W.FACTORS.values())
+    keys = set()
+    for factor, levels in W.FACTORS.items():
+        for label, cell in levels.items():
+            if cell == W.DEFAULT:
+                continue
+            d, base = cell.to_dict(), W.DEFAULT.to_dict()
+            changed = [k for k in d if d[k] != base[k]]
+            assert len(changed) == 1, (factor, label, changed)
+            key = W.cell_key(cell)
+            assert key.startswith(factor + "=") and key not in keys
+            keys.add(key)
+    assert len(keys) == 19  # 20 cells with the default
+
+
+def test_cells_build_the_envs_they_say():
+    env = W.make_env(W.FACTORS["distractors"]["8"], 10)
+    assert env.observation_space.shape == (24,)
+    env = W.make_env(W.FACTORS["ir_levels"]["3"], 10)
+    assert env.observation_space.high[7:16].tolist() == [2.0] * 9
+    env = W.make_env(W.FACTORS["arena"]["2x area"], 10)
+    length, width = env.unwrapped.arena_size
+    assert length * width == pytest.approx(2 * 1.5 * 0.9, rel=1e-3)
+    assert W.make_env(W.FACTORS["drive"]["v0"], 10).unwrapped.drive.name == "v0"
+    assert W.make_env(W.FACTORS["accel_vibration"]["2 m/s^2"], 10).unwrapped.accel_noise == 2.0
+
+
+def test_plan_shares_the_default_cell_and_pairs_the_metrics():
+    args = W.WeightingArgs(seeds=3, minutes=1.0)
+    runs = W.plan(args)
+    assert len(runs) == 20 * 2 * 3
+    assert len({r.name for r in runs}) == len(runs)
+    by = {(r.cell, r.seed): sorted(x.metric for x in runs if (x.cell, x.seed) == (r.cell, r.seed)) for r in runs}
+    assert all(v == ["correlation", "euclidean"] for v in by.values())
+    assert runs[0].config()["agent"]["metric"] == "correlation"
+    k20 = next(r for r in runs if r.cell == W.FACTORS["k"]["20"])
+    assert k20.config()["agent"]["k"] == 20
+
+
+# ------------------------------------------------------------------------------------ analysis by hand
+def _fake(out: Path, args: W.WeightingArgs, bins: dict[tuple[str, str, int], list[float]]) -> None:
+    """Complete records with chosen collision bins (current bins = collision / 10)."""
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    for r in W.plan(args):
+        c = bins[(W.cell_key(r.cell), r.metric, r.seed)]
+        rec = {"complete": True, "name": r.name, "config": r.config(), "code": {}, "wall_time_s": 1.0,
+               "bins": {"collision": c, "motor_current": [x / 10 for x in c]}}
+        (out / "runs" / f"{r.name}.json").write_text(json.dumps(rec))
+
+
+def test_analysis_numbers_by_hand(tmp_path):
+    # 20 minutes in one-minute bins of 120 epochs; two seeds; the default cell and distractors=8
+    args = W.WeightingArgs(seeds=2, minutes=20.0, factors=("distractors",), out=tmp_path, quick=True)
+    A = [0.04] * 20  # areas: 10 min 0.04, 20 min 0.04; under 0.05 from the first full window (epoch 1200)
+    B = [0.10] * 10 + [0.02] * 10  # 0.10, 0.06; trailing mean 0.10 - 0.008 k <= 0.05 from k = 7: epoch 2040
+    C = [0.05] * 20  # 0.05, 0.05; at the level counts: 1200
+    D = [0.10] * 10 + [0.04] * 10  # 0.10, 0.07; 0.10 - 0.006 k <= 0.05 from k = 9: epoch 2280
+    E = [0.0] * 10 + [0.2] * 5 + [0.0] * 5  # 0.00, 0.05; crosses at 1200 but the last window is 0.10: never
+    bins = {("default", "correlation", 0): A, ("default", "euclidean", 0): B,
+            ("default", "correlation", 1): E, ("default", "euclidean", 1): B,
+            ("distractors=8", "correlation", 0): A, ("distractors=8", "euclidean", 0): C,
+            ("distractors=8", "correlation", 1): B, ("distractors=8", "euclidean", 1): D}
+    _fake(tmp_path, args, bins)
+    result = W.analyse(args, reps=2000)
+    assert result["horizons_min"] == [10.0, 20.0]
+    d = result["factors"]["distractors"]["0"]
+    assert d["default"]
+    assert d["metrics"]["correlation"]["areas"]["collision"]["10"] == pytest.approx([0.04, 0.0])
+    assert d["metrics"]["euclidean"]["areas"]["collision"]["20"] == pytest.approx([0.06, 0.06])
+    e = d["effects"]["collision_auc20"]
+    assert e["difference"] == pytest.approx(((0.04 - 0.06) + (0.05 - 0.06)) / 2)  # paired by seed
+    assert (e["low"], e["high"]) == pytest.approx((-0.02, -0.01))  # two pairs: the interval is their range
+    assert e["seeds_correlation_lower"] == 2 and e["p_improvement"] == 1.0
+    assert d["effects"]["collision_auc10"]["difference"] == pytest.approx((-0.06 - 0.10) / 2)
+    assert d["effects"]["motor_current_auc20"]["difference"] == pytest.approx(-0.0015)  # current = collision / 10
+    # time to level: sustained, not the first crossing (E crosses at 1200 and comes back up: never, counted 2400)
+    assert d["metrics"]["correlation"]["time_to_level_epochs"] == [1200, 2400]
+    assert d["metrics"]["correlation"]["reached_level"] == [True, False]
+    assert d["metrics"]["euclidean"]["time_to_level_epochs"] == [2040, 2040]
+    assert d["effects"]["time_to_level"]["difference"] == pytest.approx(((1200 - 2040) + (2400 - 2040)) / 2)
+    e8 = result["factors"]["distractors"]["8"]
+    assert e8["metrics"]["euclidean"]["time_to_level_epochs"] == [1200, 2280]
+    f = e8["effects"]["collision_auc20"]
+    # correlation lower on both seeds by 0.01: paired P = 1; across seeds (0.06 against 0.05) it would be 0.75
+    assert f["difference"] == pytest.approx(-0.01) and (f["low"], f["high"]) == pytest.approx((-0.01, -0.01))
+    assert (f["p_improvement"], f["p_low"], f["p_high"]) == (1.0, 1.0, 1.0)
+    assert stats.probability_of_improvement(-np.array([0.04, 0.06]), -np.array([0.05, 0.07]))[0] == 0.75
+    g = e8["effects"]["collision_auc10"]  # a tie (0.10 both) and a win: (0.5 + 1) / 2
+    assert g["difference"] == pytest.approx(-0.005) and g["p_improvement"] == pytest.approx(0.75)
+    md = W.report(result)
+    assert "| distractors | 8 | 0.0500 / 0.0600 | -0.0100 [-0.0100, -0.0100] | 1.00 [1.00, 1.00] |" in md
+    assert "| 1800 (1/2) / 2040 (2/2) | -240 [" in md  # time to level, never counted as 2400; its paired effect
+
+
+def test_collision_and_current_from_the_utility_terms_by_hand():
+    # bumper term -1 = a collision epoch; motor_avg = -0.2 * (sum of three currents) -> mean current
+    q = W.per_epoch({"utility_terms.bumper": np.array([-1.0, 0.0]), "utility_terms.motor_avg": np.array([-0.3, -0.06])})
+    np.testing.assert_allclose(q["collision"], [1.0, 0.0])
+    np.testing.assert_allclose(q["motor_current"], [0.5, 0.1])
+
+
+def test_agent_knobs_reach_the_agent(tmp_path):
+    """k and H bound the number of similar eSMCs: at most k per history length, H + 1 lengths."""
+    most = {}
+    for key, cell in (("default", W.DEFAULT), ("k=5", W.FACTORS["k"]["5"]), ("history=1", W.FACTORS["history"]["1"])):
+        run = W.WeightingRun(cell, "correlation", 0, 80, 10)
+        W.run_weighting(run, tmp_path)
+        most[key] = np.loadtxt(tmp_path / "runs" / f"{run.name}.csv", delimiter=",", skiprows=1)[:, 5].max()
+    assert most["k=5"] <= 5 * 4 and most["history=1"] <= 10 * 2
+    assert most["default"] > 20
+
+
+def test_analysis_refuses_missing_runs(tmp_path):
+    args = W.WeightingArgs(seeds=2, minutes=2.0, factors=("k",), out=tmp_path)
+    with pytest.raises(FileNotFoundError, match="run them first"):
+        W.analyse(args)
+
+
+# ------------------------------------------------------------------------------------------ end to end
+def test_quick_study_runs_resumes_and_replots(tmp_path, capsys):
+    out = tmp_path / "w"
+    argv = ["weighting", "--factors", "distractors", "--seeds", "2", "--minutes", "0.5", "--out", str(out),
+            "--no-progress", "--jobs", "2"]
+    result = cli.main(argv)
+    names = sorted(p.name for p in (out / "runs").glob("*.json"))
+    assert len(names) == 4 * 2 * 2  # 4 levels, 2 metrics, 2 seeds
+    for f in ("weighting.json", "weighting.md", "weighting.png", "weighting_curves.png"):
+        assert (out / f).stat().st_size > 0
+    rec = json.loads((out / "runs" / names[0]).read_text())
+    assert len(rec["bins"]["collision"]) == 8  # 60 epochs in eight bins of 7 (the last 4 epochs in none)
+    csv = (out / "runs" / rec["files"]["csv"]).read_text().splitlines()
+    assert len(csv) == 61 and csv[0].startswith("epoch,action,utility,collision")
+    # the record's bins are the CSV's epochs, averaged
+    col = np.loadtxt(out / "runs" / rec["files"]["csv"], delimiter=",", skiprows=1)[:, 3]
+    np.testing.assert_allclose(rec["bins"]["collision"], col[:56].reshape(8, 7).mean(axis=1))
+    capsys.readouterr()
+    again = cli.main(argv)  # resume: nothing runs, same numbers
+    assert "16 complete (skipped), 0 to run" in capsys.readouterr().out
+    assert again["factors"] == result["factors"]
+    for p in (out / "runs").glob("*.csv"):
+        p.unlink()
+    replot = cli.main(argv + ["--replot"])  # from the JSON records alone, as committed
+    assert replot["factors"] == result["factors"]
+
+
+def test_weighting_refuses_figures_one_seed_and_a_negative_seed(tmp_path):
+    for argv in (["weighting", "fig4"], ["fig4", "weighting"], ["weighting", "--seeds", "1", "--out", str(tmp_path)],
+                 ["weighting", "--first-seed", "-1", "--out", str(tmp_path)]):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_an_output_folder_named_like_a_command_is_a_folder(tmp_path):
+    out = tmp_path / "weighting"
+    args, options = cli.parse_weighting(["weighting", "--out", str(out), "--quick"])
+    assert args.out == out and args.quick and options["replot"] is False
+    assert cli.parse_args(["fig4", "--out", "weighting"]).out == Path("weighting")
+
+
+def test_the_agent_takes_the_channel_names_of_the_wrapper_that_adds_them():
+    from esmc_agent import ESMCAgent
+
+    agent = ESMCAgent(DistractorChannels(gym.make("RobotinoBox-v1"), 2), seed=0)
+    assert agent.channel_names[-3:] == ("IR9", "D1", "D2")
+    quantized = ESMCAgent(W.make_env(W.FACTORS["ir_levels"]["3"], 10), seed=0)  # no names of its own: the env's
+    assert quantized.channel_names == tuple(robotino_env.CHANNEL_NAMES)

@@ -141,8 +141,10 @@ def test_analysis_numbers_by_hand(tmp_path):
     assert d["metrics"]["correlation"]["reached_level"] == [True, False]
     assert d["metrics"]["euclidean"]["time_to_level_epochs"] == [2040, 2040]
     assert d["effects"]["time_to_level"]["difference"] == pytest.approx(((1200 - 2040) + (2400 - 2040)) / 2)
+    assert d["effects"]["time_to_level"]["p_improvement"] == 0.5  # sooner on seed 0, later on seed 1
     e8 = result["factors"]["distractors"]["8"]
     assert e8["metrics"]["euclidean"]["time_to_level_epochs"] == [1200, 2280]
+    assert e8["effects"]["time_to_level"]["p_improvement"] == pytest.approx(0.75)  # a tie (1200) and 2040 < 2280
     f = e8["effects"]["collision_auc20"]
     # correlation lower on both seeds by 0.01: paired P = 1; across seeds (0.06 against 0.05) it would be 0.75
     assert f["difference"] == pytest.approx(-0.01) and (f["low"], f["high"]) == pytest.approx((-0.01, -0.01))
@@ -153,6 +155,7 @@ def test_analysis_numbers_by_hand(tmp_path):
     md = W.report(result)
     assert "| distractors | 8 | 0.0500 / 0.0600 | -0.0100 [-0.0100, -0.0100] | 1.00 [1.00, 1.00] |" in md
     assert "| 1800 (1/2) / 2040 (2/2) | -240 [" in md  # time to level, never counted as 2400; its paired effect
+    assert "| 1620 (2/2) / 1740 (2/2) | -120 [-240, +0]; 0.75 |" in md  # and P(correlation sooner)
 
 
 def test_collision_and_current_from_the_utility_terms_by_hand():

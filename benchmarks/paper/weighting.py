@@ -19,7 +19,8 @@ The factors (:data:`FACTORS`):
 - ``ir_levels``: IR1-IR9 at 3 and 10 levels (``QuantizeObservation``) against continuous (default).
 - ``k`` 5, 10, 20; ``window`` (W) 25, 100, 400; ``history`` (H) 1, 2, 3.
 - ``arena``: the default 1.5 x 0.9 m box and one of twice its area (each side x sqrt 2; the area the
-  robot's centre can reach grows 2.6 times, and from the middle the short walls are then beyond IR range).
+  robot's centre can reach grows 2.6 times; from the middle no wall is then within IR range: the long walls
+  are 0.46 m from the sensors, beyond the 0.41 m range, where in the default box they are 0.28 m away).
 - ``drive``: v1 (default) against v0.
 
 Measures (per run, from the env's utility terms): the collision rate (bumper epochs) and the mean motor
@@ -303,7 +304,9 @@ def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
             tx = np.array(per_metric["correlation"]["time_to_level_epochs"], dtype=np.float64)
             ty = np.array(per_metric["euclidean"]["time_to_level_epochs"], dtype=np.float64)
             mean, lo, hi = stats.paired_difference(tx, ty, reps=reps)
+            p, plo, phi = stats.paired_probability_of_improvement(-tx, -ty, reps=reps)
             effects["time_to_level"] = {"difference": mean, "low": lo, "high": hi,
+                                        "p_improvement": p, "p_low": plo, "p_high": phi,
                                         "seeds_correlation_lower": int(np.sum(tx < ty)), "seeds": int(tx.size)}
             out_levels[label] = {"cell": cell_key(cell), "metrics": per_metric, "effects": effects,
                                  "default": cell == DEFAULT}
@@ -341,7 +344,7 @@ def report(result: dict[str, Any]) -> str:
              ]
     header = (["factor", "level", f"collision, first {h} min: corr / Eucl", "effect", "P(corr better)"]
               + [f"effect, collision {x:g} min" for x in hs if f"{x:g}" != h]
-              + [f"effect, current {h} min", "time to level: corr / Eucl", "effect, time to level"])
+              + [f"effect, current {h} min", "time to level: corr / Eucl", "effect, time to level; P(corr sooner)"])
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for factor, levels in result["factors"].items():
         for label, v in levels.items():
@@ -353,7 +356,8 @@ def report(result: dict[str, Any]) -> str:
                    f"{np.mean(m['euclidean']['areas']['collision'][h]):.4f}",
                    _fmt(e[key]), f"{e[key]['p_improvement']:.2f} [{e[key]['p_low']:.2f}, {e[key]['p_high']:.2f}]"]
             row += [_fmt(e[f"collision_auc{x:g}"]) for x in hs if f"{x:g}" != h]
-            row += [_fmt(e[f"motor_current_auc{h}"]), " / ".join(ttl), _fmt(e["time_to_level"], ".0f")]
+            row += [_fmt(e[f"motor_current_auc{h}"]), " / ".join(ttl),
+                    f"{_fmt(e['time_to_level'], '.0f')}; {e['time_to_level']['p_improvement']:.2f}"]
             lines.append("| " + " | ".join(row) + " |")
     lines += ["", f"Code: {len(result['codes'])} version(s) of esmc_agent/robotino_env made these runs."]
     return "\n".join(lines) + "\n"

@@ -35,7 +35,7 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -82,6 +82,12 @@ def code_hashes(code: dict[str, dict[str, str]] | None) -> dict[str, str | None]
     """{package: SHA-256} of a fingerprint (a record's ``"code"``), without the paths: two checkouts of
     the same code have the same hashes."""
     return {k: v.get("sha256") for k, v in (code or {}).items()}
+
+
+def code_versions(fingerprints: Iterable[dict[str, dict[str, str]] | None]) -> list[dict[str, str | None]]:
+    """The distinct code versions ({package: SHA-256}, sorted) among fingerprints; a missing one is ``{}``."""
+    keys = {json.dumps(code_hashes(c), sort_keys=True) for c in fingerprints}
+    return [json.loads(k) for k in sorted(keys)]
 
 
 def same_code(record: dict[str, Any], code: dict[str, dict[str, str]] | None = None) -> bool:

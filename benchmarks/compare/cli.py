@@ -171,20 +171,20 @@ def load_records(specs: list[CompareRun], out: Path, data_only: bool = False) ->
         repository keeps the data, not the models); a warning says where code or config differ.
     """
     code = sweep.code_fingerprint()
-    records, other_config, codes = {}, [], set()
+    records, other_config = {}, []
     for run in specs:
         rec = sweep.load_record(run, out, code, data_only=("csv",) if data_only else None,
                                 check_config=not data_only)
         if rec is not None:
             rec["curve"] = read_csv(out / "runs" / run.outputs()["csv"])
             records[run] = rec
-            codes.add(json.dumps(sweep.code_hashes(rec.get("code")), sort_keys=True))
             if rec["config"] != run.config():
                 other_config.append(run.name)
     if data_only and other_config:
         print(f"WARNING: {len(other_config)} run(s) were made with another config than today's files give "
               f"(e.g. {other_config[0]}: hyperparameters or agent defaults changed since); shown as they were made")
-    now = json.dumps(sweep.code_hashes(code), sort_keys=True)
+    codes = sweep.code_versions(rec.get("code") for rec in records.values())
+    now = sweep.code_hashes(code)
     if data_only and (len(codes) > 1 or (codes and now not in codes)):
         print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env, "
               f"{'none of them' if now not in codes else 'not all of them'} the code now (see 'code' in runs/*.json)")

@@ -146,11 +146,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         data = E.BUILD[fig](args)
         runs = E.runs_for(fig, args)
         runs += [r.base for r in runs if isinstance(r, FailureRun)]
-        codes = {json.dumps(sweep.code_hashes((load_record(r, out, any_code=True) or {}).get("code")), sort_keys=True)
-                 for r in runs}
-        data["code"] = [json.loads(c) for c in sorted(codes)]
-        if len(codes) > 1:
-            print(f"WARNING: {fig}'s runs were made by {len(codes)} different versions of the code (see 'code' in "
+        data["code"] = sweep.code_versions((load_record(r, out, any_code=True) or {}).get("code") for r in runs)
+        if len(data["code"]) > 1:
+            print(f"WARNING: {fig}'s runs were made by {len(data['code'])} different versions of the code (see 'code' in "
                   f"{fig}.json and runs/*.json)")
         data["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(args).items()}
         data["versions"] = library_versions()

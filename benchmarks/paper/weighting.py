@@ -41,7 +41,6 @@ cells with the largest effects).
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -315,8 +314,7 @@ def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
 
 
 def _codes(records: dict[str, dict[str, Any] | None]) -> list[dict[str, str]]:
-    codes = {json.dumps(sweep.code_hashes(rec.get("code")), sort_keys=True) for rec in records.values() if rec}
-    return [json.loads(c) for c in sorted(codes)]
+    return sweep.code_versions(rec.get("code") for rec in records.values() if rec)
 
 
 def headline_key(result: dict[str, Any]) -> str:

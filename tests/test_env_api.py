@@ -234,6 +234,8 @@ def test_published_trajectories_reproduce(env_id):
     A change of dynamics must be a new version, and a speed-up must not change a number. The tolerances
     allow for floating-point differences between machines, which this system does not amplify: a 1e-12 m
     shift of the start pose moves no float32 observation and the rewards by under 1e-11 over the 120 epochs.
+    They do not allow for another MuJoCo release: on 4.2.0 v1 agrees to 2e-14 m until one physics step at a wall
+    in epoch 111 parts the states by 7.6e-5 m (2.9 mm by the end). The numbers were made with the one in constraints/cpu.txt.
     """
     import sys
     from pathlib import Path
@@ -250,6 +252,9 @@ def test_published_trajectories_reproduce(env_id):
         now = trajectory(env_id)
     np.testing.assert_array_equal(now["actions"], stored[f"{env_id}/actions"])
     assert stored[f"{env_id}/observations"][:, 0].sum() == 13  # the check covers wall contacts
-    np.testing.assert_allclose(now["observations"], stored[f"{env_id}/observations"], rtol=0, atol=1e-5)
+    import mujoco
+
+    np.testing.assert_allclose(now["observations"], stored[f"{env_id}/observations"], rtol=0, atol=1e-5,
+                               err_msg=f"MuJoCo {mujoco.__version__}; the stored trajectories reproduce on 4.0.1")
     for key in ("rewards", "utility_terms", "poses"):
         np.testing.assert_allclose(now[key], stored[f"{env_id}/{key}"], rtol=0, atol=1e-8, err_msg=key)

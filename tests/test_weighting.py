@@ -209,6 +209,33 @@ def test_quick_study_runs_resumes_and_replots(tmp_path, capsys):
     assert replot["factors"] == result["factors"]
 
 
+PUBLISHED = Path(__file__).resolve().parents[1] / "assets" / "data" / "weighting"
+
+
+def test_published_study_is_complete_and_replots_to_its_table():
+    """The README's numbers: ``assets/data/weighting`` holds every run of the full study (20 cells x 10 seeds
+    x 2 metrics, 80 minutes; JSON records without the per-epoch CSVs), made by one code version, and
+    ``--replot`` of them gives the committed ``weighting.json``, whose default cell the README quotes."""
+    from benchmarks import sweep
+
+    committed = json.loads((PUBLISHED / "weighting.json").read_text())
+    args = W.WeightingArgs(seeds=10, out=PUBLISHED)
+    runs = W.plan(args)
+    assert len(runs) == 400
+    assert sorted(p.stem for p in (PUBLISHED / "runs").glob("*.json")) == sorted(r.name for r in runs)
+    assert not list((PUBLISHED / "runs").glob("*.csv"))
+    for r in runs:
+        rec = sweep.load_record(r, PUBLISHED, data_only=())
+        assert rec is not None and len(rec["bins"]["collision"]) == 80, r.name
+    result = W.analyse(args)
+    assert len(result["codes"]) == 1
+    assert json.loads(json.dumps(result["factors"], default=float)) == committed["factors"]
+    assert result["seeds"] == committed["seeds"] == list(range(10))
+    e = committed["factors"]["k"]["10"]["effects"]["collision_auc20"]
+    readme = (PUBLISHED.parents[2] / "README.md").read_text()
+    assert f"{e['difference']:+.4f} [{e['low']:+.4f}, {e['high']:+.4f}]" in readme
+
+
 def test_weighting_refuses_figures_one_seed_and_a_negative_seed(tmp_path):
     for argv in (["weighting", "fig4"], ["fig4", "weighting"], ["weighting", "--seeds", "1", "--out", str(tmp_path)],
                  ["weighting", "--first-seed", "-1", "--out", str(tmp_path)]):

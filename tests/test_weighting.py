@@ -209,6 +209,21 @@ def test_quick_study_runs_resumes_and_replots(tmp_path, capsys):
     assert replot["factors"] == result["factors"]
 
 
+def test_the_quick_mode_runs_its_three_cells(tmp_path):
+    """``python -m benchmarks.paper weighting --quick`` as the README gives it: 2 seeds, 1 minute, the default
+    cell, 8 distractors and 3 IR levels, both metrics, with its table and figures."""
+    out = tmp_path / "q"
+    result = cli.main(["weighting", "--quick", "--out", str(out), "--no-progress"])
+    names = sorted(p.name for p in (out / "runs").glob("*.json"))
+    assert len(names) == 3 * 2 * 2
+    assert {n.split("__")[1] for n in names} == {"default", "distractors=8", "ir_levels=3"}
+    assert {n.split("__")[3] for n in names} == {"seed0", "seed1"} and all(n.endswith("__120ep.json") for n in names)
+    assert {f: set(v) for f, v in result["factors"].items()} == {"distractors": {"0", "8"},
+                                                                  "ir_levels": {"3", "continuous"}}
+    for f in ("weighting.json", "weighting.md", "weighting.png", "weighting_curves.png"):
+        assert (out / f).stat().st_size > 0
+
+
 PUBLISHED = Path(__file__).resolve().parents[1] / "assets" / "data" / "weighting"
 
 

@@ -244,11 +244,35 @@ def test_published_study_is_complete_and_replots_to_its_table():
         assert rec is not None and len(rec["bins"]["collision"]) == 80, r.name
     result = W.analyse(args)
     assert len(result["codes"]) == 1
-    assert json.loads(json.dumps(result["factors"], default=float)) == committed["factors"]
+    _assert_close(json.loads(json.dumps(result["factors"], default=float)), committed["factors"])
     assert result["seeds"] == committed["seeds"] == list(range(10))
-    e = committed["factors"]["k"]["10"]["effects"]["collision_auc20"]
+    assert W.report(result) == (PUBLISHED / "weighting.md").read_text()
     readme = (PUBLISHED.parents[2] / "README.md").read_text()
-    assert f"{e['difference']:+.4f} [{e['low']:+.4f}, {e['high']:+.4f}]" in readme
+    for factor, level, key in [("k", "10", "collision_auc20"), ("distractors", "4", "collision_auc20"),
+                               ("distractors", "2", "collision_auc80"), ("distractors", "4", "collision_auc80"),
+                               ("distractors", "8", "collision_auc80"), ("k", "20", "collision_auc20"),
+                               ("window", "25", "collision_auc10"), ("window", "25", "collision_auc20"),
+                               ("window", "25", "collision_auc80"), ("ir_levels", "3", "collision_auc10"),
+                               ("ir_levels", "10", "motor_current_auc20"), ("history", "2", "motor_current_auc10")]:
+        e = committed["factors"][factor][level]["effects"][key]
+        quoted = f"{e['difference']:+.4f} [{e['low']:+.4f}, {e['high']:+.4f}]"
+        assert quoted in " ".join(readme.split()), (factor, level, key, quoted)
+
+
+def _assert_close(got, want, where="factors"):
+    """Equal structure and strings; numbers equal to 1e-9 (a NumPy release may sum in another order)."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and got.keys() == want.keys(), where
+        for k in want:
+            _assert_close(got[k], want[k], f"{where}.{k}")
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), where
+        for i, (g, w) in enumerate(zip(got, want)):
+            _assert_close(g, w, f"{where}[{i}]")
+    elif isinstance(want, (int, float)) and not isinstance(want, bool):
+        assert got == pytest.approx(want, rel=1e-9, abs=1e-12), where
+    else:
+        assert got == want, where
 
 
 def test_weighting_refuses_figures_one_seed_and_a_negative_seed(tmp_path):

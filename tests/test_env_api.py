@@ -226,16 +226,27 @@ def test_yaw_is_wrapped_to_pi(env):
     assert env._pose_info()["yaw"] == pytest.approx(3.1)
 
 
+def test_both_constraint_files_pin_the_same_mujoco():
+    """constraints/cpu.txt (our machines, CI) and constraints/published.txt (anywhere) pin one MuJoCo."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "constraints"
+    pins = {f: [ln.strip() for ln in (root / f).read_text().splitlines() if ln.startswith("mujoco")]
+            for f in ("cpu.txt", "published.txt")}
+    assert pins["cpu.txt"] == pins["published.txt"] and len(pins["cpu.txt"]) == 1 and "==" in pins["cpu.txt"][0]
+
+
 @pytest.mark.parametrize("env_id", robotino_env.ENV_IDS)
 def test_published_trajectories_reproduce(env_id):
     """Each version does what it did when its published numbers were made (``tests/data/env_trajectories.npz``,
     written by ``make_env_trajectories.py`` at 7560662): 120 epochs, noise on, 13 of them at a wall.
 
     A change of dynamics must be a new version, and a speed-up must not change a number. The tolerances
-    allow for floating-point differences between machines, which this system does not amplify: a 1e-12 m
+    allow for floating-point differences between machines, which this trajectory does not amplify: a 1e-12 m
     shift of the start pose moves no float32 observation and the rewards by under 1e-11 over the 120 epochs.
-    They do not allow for another MuJoCo release: on 4.2.0 v1 agrees to 2e-14 m until one physics step at a wall
-    in epoch 111 parts the states by 7.6e-5 m (2.9 mm by the end). The numbers were made with the one in constraints/cpu.txt.
+    They do not allow for another MuJoCo release, whose contacts can differ: on 4.2.0 v1 agrees to 2e-14 m
+    until one physics step at a wall in epoch 111 parts the states by 7.6e-5 m (2.9 mm by the end). The
+    numbers were made with the MuJoCo of constraints/published.txt.
     """
     import sys
     from pathlib import Path

@@ -158,6 +158,21 @@ def test_analysis_numbers_by_hand(tmp_path):
     assert "| 1620 (2/2) / 1740 (2/2) | -120 [-240, +0]; 0.75 |" in md  # and P(correlation sooner)
 
 
+def test_curve_points_are_five_minute_means_by_hand():
+    # 80 one-minute bins: 16 points, each the mean of 5 bins, at minutes 5, 10, ..., 80
+    x, y, per = W.curve_points(np.arange(80.0), 1.0)
+    assert per == 5.0 and x.tolist() == [5.0 * i for i in range(1, 17)]
+    assert y[:2].tolist() == [2.0, 7.0] and y[-1] == 77.0  # (0+1+2+3+4)/5, (5+...+9)/5, (75+...+79)/5
+    # 52 bins of 1 minute: 10 points, the last 2 bins in none
+    x, y, per = W.curve_points(np.arange(52.0), 1.0)
+    assert x.size == 10 and x[-1] == 50.0 and y[-1] == 47.0
+    # under 50 minutes: the bins themselves (49 one-minute bins; the quick run's bins of 7 epochs)
+    x, y, per = W.curve_points(np.arange(49.0), 1.0)
+    assert per == 1.0 and x.size == 49 and y[-1] == 48.0
+    x, y, per = W.curve_points([0.5, 0.25, 0.0], 7 / 120)
+    assert per == 7 / 120 and y.tolist() == [0.5, 0.25, 0.0] and x.tolist() == pytest.approx([7 / 120, 14 / 120, 21 / 120])
+
+
 def test_collision_and_current_from_the_utility_terms_by_hand():
     # bumper term -1 = a collision epoch; motor_avg = -0.2 * (sum of three currents) -> mean current
     q = W.per_epoch({"utility_terms.bumper": np.array([-1.0, 0.0]), "utility_terms.motor_avg": np.array([-0.3, -0.06])})
@@ -231,19 +246,16 @@ def test_published_study_is_complete_and_replots_to_its_table():
     """The README's numbers: ``assets/data/weighting`` holds every run of the full study (20 cells x 10 seeds
     x 2 metrics, 80 minutes; JSON records without the per-epoch CSVs), made by one code version, and
     ``--replot`` of them gives the committed ``weighting.json``, whose default cell the README quotes."""
-    from benchmarks import sweep
-
     committed = json.loads((PUBLISHED / "weighting.json").read_text())
     args = W.WeightingArgs(seeds=10, out=PUBLISHED)
     runs = W.plan(args)
     assert len(runs) == 400
     assert sorted(p.stem for p in (PUBLISHED / "runs").glob("*.json")) == sorted(r.name for r in runs)
     assert not list((PUBLISHED / "runs").glob("*.csv"))
-    for r in runs:
-        rec = sweep.load_record(r, PUBLISHED, data_only=())
-        assert rec is not None and len(rec["bins"]["collision"]) == 80, r.name
-    result = W.analyse(args)
+    result = W.analyse(args)  # loads every record; raises if one is missing or incomplete
     assert len(result["codes"]) == 1
+    assert {len(m["curves"]["collision"]) for levels in result["factors"].values() for v in levels.values()
+            for m in v["metrics"].values()} == {80}  # whole 80-minute runs in one-minute bins
     _assert_close(json.loads(json.dumps(result["factors"], default=float)), committed["factors"])
     assert result["seeds"] == committed["seeds"] == list(range(10))
     assert W.report(result) == (PUBLISHED / "weighting.md").read_text()

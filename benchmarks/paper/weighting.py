@@ -390,10 +390,19 @@ def plot_effects(result: dict[str, Any], path: Path) -> Path:
     return save_figure(fig, path)
 
 
+def curve_points(curve: Any, bin_minutes: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """A per-bin curve as plotted: (the minute each point ends at, its mean, minutes per point). 5-minute
+    means where the curve covers 50 minutes or more (one-minute bins are too noisy to read at 10 seeds;
+    a partial last group is left out), else the bins themselves."""
+    c = np.asarray(curve, dtype=np.float64)
+    group = int(round(5.0 / bin_minutes)) if c.size * bin_minutes >= 50.0 else 1
+    c = c[: c.size // group * group].reshape(-1, group).mean(axis=1)
+    return (np.arange(c.size) + 1) * group * bin_minutes, c, group * bin_minutes
+
+
 def plot_curves(result: dict[str, Any], path: Path, n: int = 4) -> Path:
     """Collision rate of both metrics (mean over seeds) in the default cell and the ``n - 1`` cells with the
-    largest absolute headline effect, in 5-minute means where a run has ten of them (one-minute bins
-    are too noisy to read at 10 seeds), else per bin."""
+    largest absolute headline effect (:func:`curve_points`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -406,16 +415,13 @@ def plot_curves(result: dict[str, Any], path: Path, n: int = 4) -> Path:
     chosen = [default] + others[: n - 1]
     fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 2.8), sharey=True, squeeze=False)
     minutes = result["bin_epochs"] / STEPS_PER_MIN
-    nbins = len(default[2]["metrics"][METRICS[0]]["curves"]["collision"])
-    group = int(round(5.0 / minutes)) if nbins * minutes >= 50.0 else 1  # bins per point
     for ax, (f, label, v) in zip(axes[0], chosen):
         for m, color in zip(METRICS, ("tab:blue", "tab:orange")):
-            c = np.array(v["metrics"][m]["curves"]["collision"])
-            c = c[: c.size // group * group].reshape(-1, group).mean(axis=1)
-            ax.plot((np.arange(c.size) + 1) * group * minutes, c, color=color, label=m, marker=".")
+            x, y, per_point = curve_points(v["metrics"][m]["curves"]["collision"], minutes)
+            ax.plot(x, y, color=color, label=m, marker=".")
         ax.set_title("default" if v["default"] else f"{f}: {label}", fontsize=9)
         ax.set_xlabel("simulated minutes", fontsize=8)
-    axes[0][0].set_ylabel(f"collision rate, {group * minutes:g}-minute means over seeds", fontsize=8)
+    axes[0][0].set_ylabel(f"collision rate, {per_point:g}-minute means over seeds", fontsize=8)
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path)

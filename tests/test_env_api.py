@@ -6,6 +6,7 @@ import pickle
 import warnings
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -226,14 +227,18 @@ def test_yaw_is_wrapped_to_pi(env):
     assert env._pose_info()["yaw"] == pytest.approx(3.1)
 
 
-def test_both_constraint_files_pin_the_same_mujoco():
-    """constraints/cpu.txt (our machines, CI) and constraints/published.txt (anywhere) pin one MuJoCo."""
+def _mujoco_pins(name: str) -> list[str]:
+    """The ``mujoco`` lines of ``constraints/<name>``."""
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1] / "constraints"
-    pins = {f: [ln.strip() for ln in (root / f).read_text().splitlines() if ln.startswith("mujoco")]
-            for f in ("cpu.txt", "published.txt")}
-    assert pins["cpu.txt"] == pins["published.txt"] and len(pins["cpu.txt"]) == 1 and "==" in pins["cpu.txt"][0]
+    text = (Path(__file__).resolve().parents[1] / "constraints" / name).read_text()
+    return [ln.strip() for ln in text.splitlines() if ln.startswith("mujoco")]
+
+
+def test_both_constraint_files_pin_the_same_mujoco():
+    """constraints/cpu.txt (our machines, CI) and constraints/published.txt (anywhere) pin one MuJoCo."""
+    pins = _mujoco_pins("cpu.txt")
+    assert pins == _mujoco_pins("published.txt") and len(pins) == 1 and "==" in pins[0]
 
 
 @pytest.mark.parametrize("env_id", robotino_env.ENV_IDS)
@@ -263,9 +268,8 @@ def test_published_trajectories_reproduce(env_id):
         now = trajectory(env_id)
     np.testing.assert_array_equal(now["actions"], stored[f"{env_id}/actions"])
     assert stored[f"{env_id}/observations"][:, 0].sum() == 13  # the check covers wall contacts
-    import mujoco
-
     np.testing.assert_allclose(now["observations"], stored[f"{env_id}/observations"], rtol=0, atol=1e-5,
-                               err_msg=f"MuJoCo {mujoco.__version__}; the stored trajectories reproduce on 4.0.1")
+                               err_msg=f"MuJoCo {mujoco.__version__}; the stored trajectories reproduce with "
+                                       f"{_mujoco_pins('published.txt')}")
     for key in ("rewards", "utility_terms", "poses"):
         np.testing.assert_allclose(now[key], stored[f"{env_id}/{key}"], rtol=0, atol=1e-8, err_msg=key)

@@ -2,7 +2,8 @@
 
     python -m benchmarks.drive                      # v0 and v1 at 10, 5, 2.5, 2 and 1 ms (a few minutes)
     python -m benchmarks.drive --quick              # v1 at 5 and 1 ms, short sequences (seconds)
-    python -m benchmarks.drive --equilibria         # wall-push settling angles, torque limit and friction swept
+    python -m benchmarks.drive --equilibria         # wall-push settling angles, torque limit, friction and speed swept
+    python -m benchmarks.drive --timestep-bound     # v0 and v1 at timesteps up to 0.1 s: where they stop being sane
 
 Every figure comes from the env itself on a free floor (8 m x 8 m, sensor noise off) or in the
 default box, with every physics step's state recorded from the env's own ``mujoco.rollout`` call.
@@ -16,11 +17,14 @@ import argparse
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
-from robotino_env import RobotinoBoxEnv
-from robotino_env.robotino_box import ACTION_DIRECTIONS, ACTION_NAMES, WHEEL_RADIUS
+from robotino_env import RobotinoBoxEnv, SimulationError, robotino_box
+from robotino_env.robotino_box import (
+    ACTION_DIRECTIONS, ACTION_NAMES, ROBOT_RADIUS, WHEEL_ANGLES_DEG, WHEEL_DISTANCE, WHEEL_RADIUS,
+)  # fmt: skip
 
 FREE_FLOOR = (8.0, 8.0)
 TERMS = ("motor_avg", "motor_inc", "accel")
@@ -176,11 +180,138 @@ def settle(
     return {"yaw_deg": math.degrees(yaws[-1]), "drift_last_5s_deg": math.degrees(abs(yaws[-1] - yaws[-last5]))}
 
 
+def balance_angle(torques: np.ndarray) -> float:
+    """The heading (deg) at which a robot pushing the +y wall with these wheel torques is in equilibrium.
+
+    The wheels push the body with F = sum_i tau_i d_i / r_w (robot frame, d_i = (-sin a_i, cos a_i))
+    and turn it with M = R sum_i tau_i / r_w. The wall holds the robot at one point of its bumper
+    ring (radius R_b, straight across from the centre) with a normal force along -y and a static
+    friction force T along the wall. The moment needs T = M / R_b, and the force along the wall then
+    balances only at one heading theta: cos(theta) F_x - sin(theta) F_y = -M / R_b. So the heading
+    follows from the torque pattern alone, whatever the wall friction, as long as T / N stays
+    inside the friction cone. Returns the root nearer to 0 deg.
+    """
+    a = np.radians(WHEEL_ANGLES_DEG)
+    d = np.stack([-np.sin(a), np.cos(a)], axis=1)
+    tau = np.asarray(torques, dtype=np.float64)
+    fx, fy = tau @ d / WHEEL_RADIUS
+    moment = WHEEL_DISTANCE * tau.sum() / WHEEL_RADIUS
+    amplitude, phi = math.hypot(fx, fy), math.atan2(fy, fx)
+    c = -moment / (ROBOT_RADIUS * amplitude)  # A cos(theta + phi) = -M / R_b
+    roots = [(sign * math.acos(c) - phi + math.pi) % (2 * math.pi) - math.pi for sign in (1.0, -1.0)]
+    return math.degrees(min(roots, key=abs))
+
+
+def settle_forces(speed: float, torque_limit: float | None = None, seconds: float = 30.0) -> dict[str, float]:
+    """The sideways push (``PUSHES["lateral"]``) at ``speed``: heading, wheel torques and speeds, wall forces.
+
+    At the end of ``seconds`` of pushing: the heading, each servo's torque (N m) and wheel speed
+    (rad/s), the heading that ``balance_angle`` gives for those torques, the wall's normal force
+    and the ratio of its tangential to its normal force (the share of the friction cone used).
+    """
+    import mujoco
+
+    pose, action, _ = PUSHES["lateral"]
+    env = RobotinoBoxEnv(sensor_noise=False, speed=speed, torque_limit=torque_limit)
+    env.reset(seed=0, options={"pose": pose})
+    for _ in range(int(round(seconds / env.dt))):
+        info = env.step(action)[4]
+    model, data = env.model, env.data
+    normal = tangential = 0.0
+    force = np.zeros(6)
+    for i in range(data.ncon):
+        con = data.contact[i]
+        if "wall" in model.geom(con.geom1).name + model.geom(con.geom2).name:
+            mujoco.mj_contactForce(model, data, i, force)
+            normal += force[0]
+            tangential += math.hypot(force[1], force[2])
+    torques, speeds = data.actuator_force.copy(), data.actuator_velocity.copy()
+    env.close()
+    return {"yaw_deg": math.degrees(info["yaw"]), "torques": torques, "wheel_speeds": speeds,
+            "balance_deg": balance_angle(torques), "normal_n": normal, "t_over_n": tangential / normal}  # fmt: skip
+
+
+def speed_table(speeds: list[float]) -> str:
+    rows = ["| speed (m/s) | heading after 30 s | wheel torques (N m) | wheel speeds (rad/s) | balance angle of "
+            "those torques | wall normal force | tangential / normal |", "|---|---|---|---|---|---|---|"]
+    for v in speeds:
+        r = settle_forces(v)
+        rows.append(
+            f"| {v:.2f} | {r['yaw_deg']:+.1f} deg | {' / '.join(f'{t:+.3f}' for t in r['torques'])} "
+            f"| {' / '.join(f'{w:+.2f}' for w in r['wheel_speeds'])} | {r['balance_deg']:+.1f} deg "
+            f"| {r['normal_n']:.1f} N | {r['t_over_n']:.3f} |"
+        )
+        print(rows[-1], flush=True)
+    return "\n".join(rows)
+
+
 def set_wall_friction(env: RobotinoBoxEnv, mu: float) -> None:
     """Sliding friction between the hull/bumper and the walls (MuJoCo takes the max of the pair)."""
     model = env.model
     for name in ("hull", "bumper", "wall_px", "wall_nx", "wall_py", "wall_ny"):
         model.geom(name).friction[0] = mu
+
+
+# ---------------------------------------------------------------- the timestep bound
+def timestep_checks(drive: str, timestep: float, epochs: int = 2_000, seed: int = 0) -> dict[str, float]:
+    """What the env's TIMESTEP_MAX rests on, at one timestep (the env's own bound lifted for it).
+
+    - drive: 10 epochs of each action from rest on the free floor: travel (m), drift across the
+      direction (m) and heading change (deg), the worst of the four;
+    - wall push: 10 epochs forward into the +x wall of the default box: the bumper at the end, the
+      stall current of M1 / M3 (A) and how far the centre is from the wall (m);
+    - ``epochs`` uniformly random actions in the default box (seeded): the epoch of the first
+      refusal (SimulationError) or 0, and the lowest height of the hull's centre (m).
+    """
+    with mock.patch.object(robotino_box, "TIMESTEP_MAX", 0.1):
+        free = free_env(drive, timestep)
+        travel, drift, yaw = [], [], []
+        for a in range(4):
+            free.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
+            for _ in range(10):
+                info = free.step(a)[4]
+            xy = np.array([info["x_position"], info["y_position"]])
+            travel.append(float(xy @ ACTION_DIRECTIONS[a]))
+            drift.append(float(abs(xy @ ACTION_DIRECTIONS[a][::-1])))
+            yaw.append(abs(math.degrees(info["yaw"])))
+        box = RobotinoBoxEnv(sensor_noise=False, drive=drive, timestep=timestep)
+        box.reset(seed=0, options={"pose": (0.45, 0.0, 0.0)})
+        try:
+            for _ in range(10):
+                obs, _, _, _, info = box.step(0)
+            wall_gap = box.arena_size[0] / 2 - info["x_position"]
+            bumper, stall = float(obs[0]), float((obs[1] + obs[3]) / 2)
+        except SimulationError:  # through the wall
+            wall_gap = bumper = stall = math.nan
+        box = RobotinoBoxEnv(drive=drive, timestep=timestep)
+        box.reset(seed=seed)
+        actions = np.random.default_rng(seed).integers(0, 4, epochs)
+        refused, lowest = 0, math.inf
+        for k, a in enumerate(actions, start=1):
+            try:
+                box.step(int(a))
+            except SimulationError:
+                refused = k
+                break
+            lowest = min(lowest, float(box.data.qpos[2]))
+    return {"travel_min": min(travel), "travel_max": max(travel), "drift": max(drift), "yaw_deg": max(yaw),
+            "bumper": bumper, "stall_a": stall, "wall_gap": wall_gap, "refused_at": refused, "lowest_z": lowest}  # fmt: skip
+
+
+def timestep_table(drives: list[str], timesteps: list[float], epochs: int) -> str:
+    rows = [f"| drive | timestep | travel, 10 epochs (min / max of 4 actions) | drift | heading change | wall push: "
+            f"bumper, M1/M3 stall current, gap to the wall | {epochs} random epochs: refused at | lowest hull centre |",
+            "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for drive in drives:
+        for ts in timesteps:
+            r = timestep_checks(drive, ts, epochs)
+            rows.append(
+                f"| {drive} | {1000 * ts:.3g} ms | {r['travel_min']:.4f} / {r['travel_max']:.4f} m "
+                f"| {100 * r['drift']:.2f} cm | {r['yaw_deg']:.2f} deg | {r['bumper']:.0f}, {r['stall_a']:.3f} A, "
+                f"{100 * r['wall_gap']:.1f} cm | {r['refused_at'] or 'never'} | {100 * r['lowest_z']:.2f} cm |"
+            )
+            print(rows[-1], flush=True)
+    return "\n".join(rows)
 
 
 # ---------------------------------------------------------------- report
@@ -240,12 +371,20 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="v1 at 5 and 1 ms, 60 random epochs")
     parser.add_argument("--equilibria", action="store_true", help="only the wall-push settling angles")
+    parser.add_argument("--timestep-bound", action="store_true", help="only the timestep-bound checks")
+    parser.add_argument("--drives", nargs="+", default=["v0", "v1"], choices=["v0", "v1"],
+                        help="the drives of --timestep-bound")
     parser.add_argument("--out", type=Path, default=Path("results/drive"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     if args.equilibria:
         text = equilibria_table("v1", [0.4, 0.8, 1.2], [0.25, 0.5, 0.75])
+        text += "\n\nSideways push at other speeds (v1, 0.8 N m):\n\n" + speed_table([0.10, 0.12, 0.13, 0.15, 0.20])
         (args.out / "equilibria.md").write_text(text + "\n")
+        return
+    if args.timestep_bound:
+        text = timestep_table(args.drives, [0.001, 0.005, 0.01, 0.1 / 8, 0.1 / 7, 0.1 / 5, 0.1 / 3, 0.1], 2_000)
+        (args.out / "timestep_bound.md").write_text(text + "\n")
         return
     if args.quick:
         drives, timesteps, epochs = ["v1"], [0.005, 0.001], 60

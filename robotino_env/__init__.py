@@ -4,8 +4,9 @@ Importing the package registers ``RobotinoBox-v0`` and ``RobotinoBox-v1`` (idemp
 ``gym.make("RobotinoBox-v1")`` after ``import robotino_env`` and
 ``gym.make("robotino_env:RobotinoBox-v1")`` work.
 
-- ``RobotinoBox-v1`` (the default): the real Robotino's drive, set-points ramped over 0.2 s into
-  each wheel's velocity servo, a speed-dependent no-load current; figures converged in the timestep.
+- ``RobotinoBox-v1`` (the default): the shape of the real Robotino's drive, set-points ramped over
+  0.3 s into each wheel's proportional velocity servo, a speed-dependent no-load current; constants
+  chosen so that the figures converge in the timestep, not identified on a robot.
 - ``RobotinoBox-v0``: the drive of the first release, kept so that published numbers reproduce.
 """
 
@@ -14,9 +15,10 @@ from __future__ import annotations
 import gymnasium as gym
 
 from robotino_env.drive import DRIVES, Drive
-from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEnv, SimulationError
+from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEnv, RobotinoBoxState, SimulationError
 
-__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "DRIVES", "Drive", "RobotinoBoxEnv", "SimulationError", "ENV_ID", "ENV_IDS"]
+__all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "DRIVES", "Drive", "RobotinoBoxEnv", "RobotinoBoxState", "SimulationError",
+           "ENV_ID", "ENV_IDS"]
 __version__ = "0.2.0"
 
 #: The env id benchmarks and examples use by default.

@@ -11,16 +11,38 @@ nothing. The numbers and their sources are in ``assets/robotino/README.md``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import mujoco
+
+from robotino_env._checks import check_real
 
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+#: Upper bound of the servo's torque limit at the wheel, N m. The wheels' traction limit is
+#: mu N r_w = 1.0 x 36 N x 0.04 m = 1.44 N m (model README): above it a stall spins the wheel
+#: instead of stalling the motor, so more torque has nothing to act on; 2 N m leaves room for a
+#: stickier floor in a custom scene. (At k_t = 0.05 N m/A the current channel reads its 2 A full
+#: scale from 1.6 N m on.)
+TORQUE_LIMIT_MAX = 2.0
+
+#: What each number of a Drive may be: (low, high, unit, low excluded, why).
+DRIVE_BOUNDS: dict[str, tuple[float, float, str, bool, str]] = {
+    "ramp_time": (0.0, math.inf, "s", False, ""),
+    "servo_gain": (0.0, math.inf, "N m s/rad", True, ""),
+    "torque_limit": (0.0, TORQUE_LIMIT_MAX, "N m", True,
+                     " (above the wheels' traction limit of 1.44 N m a stall spins the wheels: more torque cannot act)"),
+    "current_offset": (0.0, 2.0, "A", False, " (the current channel's full scale is 2 A)"),
+    "current_per_speed": (0.0, 1.0, "A s/rad", False, " (at 1 A s/rad a wheel at 2 rad/s already reads the 2 A full scale)"),
+    "torque_constant": (0.0, math.inf, "N m/A", True, ""),
+    "timestep": (0.0, math.inf, "s", True, ""),
 }
 
 
@@ -38,6 +60,11 @@ class Drive:
     :param current_per_speed: no-load current per rad/s of wheel speed, in A s/rad.
     :param torque_constant: motor torque constant k_t in N m/A (current = torque / (16 k_t)).
     :param timestep: default physics timestep in s for this drive.
+
+    Every number is checked when the Drive is made (``TypeError`` for what is not a real number,
+    bools included; ``ValueError`` out of range, infinity included) and stored as a Python float;
+    a numpy scalar stands for the number it prints (``np.float32(0.005)`` is 0.005). The env checks
+    what depends on it too: the timestep's range, and a ramp no longer than the epoch.
     """
 
     name: str
@@ -51,25 +78,20 @@ class Drive:
     timestep: float
 
     def __post_init__(self) -> None:
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}")
-        for f in fields(self):
-            if f.name in ("name", "integrator"):
-                continue
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise TypeError(f"Drive.{f.name} must be a finite number, got {value!r}")
-            positive = f.name in ("servo_gain", "torque_limit", "torque_constant", "timestep")
-            if (value <= 0) if positive else (value < 0):
-                kind = "positive" if positive else "non-negative"
-                raise ValueError(f"Drive.{f.name} must be {kind}, got {value!r}")
+        if not isinstance(self.name, str):
+            raise TypeError(f"Drive.name must be a string, got {self.name!r}")
+        if not isinstance(self.integrator, str) or self.integrator not in INTEGRATORS:
+            raise ValueError(f"Drive.integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}")
+        for name, (low, high, unit, low_open, why) in DRIVE_BOUNDS.items():
+            # a numpy scalar means the number it prints (robotino_env._checks.as_number)
+            object.__setattr__(self, name, check_real(name, getattr(self, name), low, high, unit, low_open, why, "Drive."))
 
     def with_overrides(self, **overrides: Any) -> "Drive":
-        """A copy with the given fields replaced (None values are ignored)."""
+        """A copy with the given fields replaced (None values are ignored), named "<name>, modified";
+        the preset itself where every value given is the preset's own (``timestep=0.005`` on v1)."""
         changes = {k: v for k, v in overrides.items() if v is not None}
-        if not changes:
-            return self
-        return replace(self, name=f"{self.name}, modified", **changes)
+        candidate = replace(self, **changes)  # checked and normalised by __post_init__
+        return self if candidate == self else replace(candidate, name=f"{self.name}, modified")
 
 
 #: RobotinoBox-v0 as published: the model XML's servo and integrator, set-points at once,

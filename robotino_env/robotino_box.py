@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import os
-from numbers import Real
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -12,11 +14,13 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 from mujoco import rollout
 
+from robotino_env._checks import as_number, check_real
 from robotino_env.assets_path import asset_path
-from robotino_env.drive import INTEGRATORS, Drive, get_drive
+from robotino_env.drive import DRIVE_BOUNDS, INTEGRATORS, Drive, get_drive
 from robotino_env.sensors import G0, ir_voltage, motor_current, utility_terms
 
 #: Channel names of the observation, in order (bumper, M1-M3, accel_x/y/z, IR1-IR9).
@@ -40,20 +44,34 @@ WALL_HEIGHT = 0.25
 _OBS_LOW = np.array([0.0] + [0.0] * 3 + [-30.0] * 3 + [0.0] * 9, dtype=np.float32)
 _OBS_HIGH = np.array([1.0] + [2.0] * 3 + [30.0] * 3 + [3.5] * 9, dtype=np.float32)
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_STATE_SPEC_COPY = mujoco.mjtState.mjSTATE_INTEGRATION  # get_state: FULLPHYSICS plus warm start, controls, ...
 _N_SENSORDATA = 19  # the 16 channels' raw values, then the three wheel speeds (actuatorvel)
 
 
 #: Largest physics timestep the env accepts, in s. Measured on RobotinoBox-v0 (MuJoCo 4.0.1,
-#: timesteps 0.1 / n): the drive (10 epochs each way on a free floor: travel within 3 % of 0.75 m,
-#: drift under 2 cm, yaw under 1 deg), a wall push (stall, bumper, position) and 2,000 random
-#: epochs (no warning, inside the box, upright) hold up to 12.5 ms; at 14.3 ms the drive drifts
-#: 2.7 cm and turns 2.5 deg; at 0.1 s the robot sinks 3-5 cm into the floor, drives backwards and
-#: leaves the box. 10 ms keeps a margin below 12.5 ms.
+#: timesteps 0.1 / n, ``python -m benchmarks.drive --timestep-bound``): the drive (10 epochs each way
+#: on a free floor: travel within 3 % of 0.75 m, drift under 2 cm, yaw under 1 deg), a wall push
+#: (stall, bumper, position) and 2,000 random epochs (no warning, inside the box, upright) hold up
+#: to 12.5 ms; at 14.3 ms the drive drifts 2.7 cm and turns 2.5 deg; at 0.1 s the robot sinks into
+#: the floor, drives backwards and leaves the box. 10 ms keeps a margin below 12.5 ms. v1, measured
+#: the same way, passes every check up to 33 ms (travel within 1 % of 1 ms, no drift or turn, the
+#: stall current 1.5 % up) and fails at 0.1 s (refused after 65 random epochs); the bound stays at
+#: 10 ms for both: v0 needs it, and v1's utility terms converge only below it (10 ms: motor_inc
+#: 5.7 % off 1 ms; model README).
 TIMESTEP_MAX = 0.01
 _TIMESTEP_WHY = (
-    " (measured: the drive, wall pushes and 2,000 random epochs stay sane up to 12.5 ms, not at 14.3 ms;"
+    " (measured: v0's drive, wall pushes and 2,000 random epochs stay sane up to 12.5 ms, not at 14.3 ms;"
     " with 1 / (sample_rate * timestep) a whole number: 0.01, 0.005 (default), 0.0025, 0.002, 0.001, ...)"
 )
+
+
+#: Smallest physics timestep the env accepts, in s: 0.1 ms, ten times finer than the 1 ms that the
+#: convergence checks of v0 and v1 take as their reference (model README).
+TIMESTEP_MIN = 1e-4
+#: Most physics steps in one epoch (epoch_duration / timestep). The default is 100 (0.5 s at 5 ms).
+MAX_STEPS_PER_EPOCH = 100_000
+# bytes a physics step takes in an epoch's buffers: controls (3) and sensordata (19) in float64
+_BYTES_PER_STEP = 8 * (3 + _N_SENSORDATA)
 
 
 class SimulationError(RuntimeError):
@@ -64,18 +82,47 @@ class SimulationError(RuntimeError):
     """
 
 
-def _check_real(
-    name: str, value: Any, low: float, high: float, unit: str, low_open: bool = False, why: str = ""
-) -> None:
-    """Refuse a constructor argument that is not a real number (bools are not) in its range."""
-    allowed = f"in {'(' if low_open else '['}{low:g}, {high:g}] {unit}" if math.isfinite(high) else (
-        f"finite and {'> ' if low_open else '>= '}{low:g} {unit}"
-    )
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real):
-        raise TypeError(f"{name} must be a real number {allowed}, got {value!r} of type {type(value).__name__}")
-    v = float(value)
-    if not (math.isfinite(v) and (v > low if low_open else v >= low) and v <= high):
-        raise ValueError(f"{name} must be {allowed}, got {value!r}{why}")
+@dataclass
+class RobotinoBoxState:
+    """All that a RobotinoBoxEnv needs to go on bit for bit: what ``get_state`` returns and ``set_state`` takes.
+
+    Plain data (numpy arrays, a dict, ints), so it pickles; ``config`` is what the two envs must
+    share for the state to mean the same thing (model, drive, timing, sensors).
+    """
+
+    #: ``mj_getState`` with ``mjSTATE_INTEGRATION``: time, qpos, qvel, actuator and history state,
+    #: controls, applied forces, mocap, equality flags and the constraint solver's warm start, which
+    #: ``mjSTATE_FULLPHYSICS`` leaves out and the next step starts from.
+    physics: np.ndarray
+    #: The last epoch's 10 Hz samples, (n_samples + 1, 16); the last row is the "previous sample"
+    #: of the next epoch's current increments and acceleration changes.
+    samples: np.ndarray
+    #: The wheel set-points the last epoch ramped to (rad/s), where the next ramp starts.
+    setpoint: np.ndarray
+    #: ``np_random.bit_generator.state`` (the noise and the next random pose) and its seed.
+    rng: dict
+    rng_seed: int | None
+    #: Epochs since reset (for the messages of ``SimulationError``).
+    epoch: int
+    config: dict
+
+
+def check_display() -> None:
+    """Raise RuntimeError where MuJoCo's viewer cannot open a window.
+
+    The viewer initialises GLFW, which on a machine without a display ends the whole process
+    ("could not initialize GLFW", no Python exception); so ``render_mode="human"`` is refused
+    before any GLFW call, on Linux and the BSDs when neither ``DISPLAY`` nor ``WAYLAND_DISPLAY``
+    is set. macOS and Windows always have one.
+    """
+    if sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")) and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise RuntimeError(
+            'render_mode="human" needs a display, and this machine has none (DISPLAY and WAYLAND_DISPLAY are '
+            "not set): MuJoCo's viewer would end the process. Use render_mode=\"rgb_array\" for frames (headless: "
+            "set MUJOCO_GL=egl, or MUJOCO_GL=osmesa), or run where a display is (for example under xvfb-run)."
+        )
 
 
 def wheel_speeds(velocity_xy: np.ndarray, omega: float = 0.0) -> np.ndarray:
@@ -108,19 +155,29 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     velocity servo about the hull-fixed axle (site transmission), so the free rotation about the
     drive direction plays the passive rollers.
 
-    The drive (``drive="v1"``, the default; ``robotino_env.drive``) is shaped like the real one:
-    a new set-point reaches each wheel's servo along a 0.3 s smoothstep from the last one (the
-    firmware's acceleration factor), the servo (kv 0.5 N m s/rad, torque limit 0.8 N m) runs under
-    MuJoCo's Euler integrator, and a motor draws a no-load current that grows with its speed. A
-    direction change is then a controlled transient: no overshoot, the heading holds on an open
-    floor (0.5 deg over 400 random epochs), and every figure agrees with a 1 ms timestep within
-    3 % at the default 5 ms. ``drive="v0"`` is the first release's drive (set-points at once,
-    ``implicitfast``, constant 0.25 A), which overshoots by 36-50 % at 5 ms.
+    The drive (``drive="v1"``, the default; ``robotino_env.drive``) has the shape of the real one
+    (RobotinoView manual: set-points flattened over time by an acceleration factor, then a velocity
+    controller per motor), but not its identified constants: a new set-point reaches each wheel's
+    servo along a 0.3 s smoothstep from the last one, the servo is proportional only (kv
+    0.5 N m s/rad, torque limit 0.8 N m) under MuJoCo's Euler integrator, and a motor draws a
+    no-load current that grows with its speed. The ramp's length and the gain were **chosen** so that
+    the figures converge in the timestep (no overshoot, the heading holds on an open floor: 0.5 deg
+    over 400 random epochs, every figure within 3 % of 1 ms at the default 5 ms), not identified on a
+    robot; the ramp has a fixed length, so a reversal (twice the set-point change of a start)
+    accelerates twice as hard as a start. ``drive="v0"`` is the first release's drive (set-points at
+    once, ``implicitfast``, constant 0.25 A), which overshoots by 36-50 % at 5 ms.
 
-    Pushing a wall, the servos saturate. Equilibria (v1, model README): a sideways push settles at
-    +-21.5 deg (the same for every torque limit at which all three wheels saturate; 10 deg at
-    1.2 N m; no equilibrium below a wall friction of 0.36); a forward push from 10-30 deg squares up
-    to 0 deg; a 45 deg push into a corner stays at 45 deg.
+    Pushing a wall (v1, ``python -m benchmarks.drive --equilibria``, model README): the robot stalls
+    and its heading settles where the wheel torques' force and moment balance against the wall's
+    normal force and its **static** friction (inside the friction cone, so the angle does not change
+    with the wall friction from 0.5 to 1.0). The torques are set by the P servo, tau = kv (set-point
+    - wheel speed), clipped at the torque limit, so the angle depends on the speed: a sideways push
+    settles at 9.7 deg at 0.10 m/s, 15.7 at 0.12, 18.7 at 0.13, 21.5 at 0.15 (the default; wheel 1 is
+    not saturated there: 0.752 of 0.8 N m), 21.0 at 0.20 m/s (all three saturated), and 10.2 deg
+    with a 1.2 N m limit. A firmware PID's integral term would saturate every stalled wheel at any
+    speed; this model has none. The stalled wheels creep at 0.16-0.37 rad/s (MuJoCo's soft
+    contacts). A forward push from 10-30 deg squares up to 0 deg; a 45 deg push into a corner stays
+    at 45 deg.
 
     ## Action Space
     ``Discrete(4)``: a body-velocity set-point of ``speed`` (0.15 m/s) held for the whole epoch.
@@ -146,7 +203,9 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     IR1 points straight ahead, then every 40 degrees counter-clockwise (IR3 at 80 deg left, IR7 at
     240 deg, i.e. 120 deg right). Motor current: ``I = I0 + c |omega| + |tau| / (16 k_t)`` with tau
     the wheel torque and omega the wheel speed (v1: I0 = 0.02 A, c = 0.075 A s/rad; v0: I0 = 0.25 A,
-    c = 0). IR: the API2 voltage table between 4 and 41 cm, 3.03 V at 3 cm and below (WEBOTS),
+    c = 0). The speed term (0.244 of the 0.292 A of a wheel driving freely) is a reading only: a
+    no-load-current model that no force in the simulation corresponds to (the joint damping is
+    separate), **chosen** so that an idle motor reads next to nothing. IR: the API2 voltage table between 4 and 41 cm, 3.03 V at 3 cm and below (WEBOTS),
     0.3 V beyond 41 cm. Noise (``sensor_noise=True``) is Gaussian per 10 Hz sample.
 
     ## Rewards
@@ -181,8 +240,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
 
     ## Arguments
     Every argument is checked when the env is made: a wrong type raises ``TypeError`` (bools are not
-    numbers, numbers are not bools), a value out of its range ``ValueError``, each saying what is
-    allowed. Numbers may be Python or numpy scalars.
+    numbers, nor are strings; numbers are not bools), a value out of its range ``ValueError`` (infinity
+    and NaN included), each saying what is allowed. Numbers may be Python or numpy scalars; a numpy
+    scalar means the number it prints (``np.float32(0.005)`` is the timestep 0.005, not the
+    0.004999999888 of its binary value), and the env stores Python floats.
 
     - ``arena_size=(1.5, 0.9)``: interior length (x) and width (y) in m, positive and finite, with room
       for the robot and ``start_clearance``. **Choice**: the paper gives no size; both end walls must
@@ -190,18 +251,25 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     - ``speed=0.15``: set-point in m/s (AUTHORS: 150 mm/s); > 0 and at most what the servos'
       ``ctrlrange`` (+-10 rad/s) can command: 0.4 m/s (sideways, the rear wheel turns fastest).
     - ``epoch_duration=0.5``, ``sample_rate=10.0``: seconds per epoch, samples per second; positive,
-      with a whole number of samples per epoch.
+      with a whole number of samples per epoch, and at most ``MAX_STEPS_PER_EPOCH`` (100,000) physics
+      steps an epoch: the env plans and records an epoch in buffers of 176 bytes a physics step
+      (18 MB at the bound; ``record_physics_states`` adds 280 bytes a step).
     - ``drive="v1"``: the drive preset, "v1" or "v0", or a ``robotino_env.drive.Drive``;
-      ``ramp_time`` (s, >= 0) and ``torque_limit`` (N m at the wheel, > 0) override its values.
+      ``ramp_time`` (s, from 0 to ``epoch_duration``: each epoch's ramp starts from the set-point the
+      last one ramped to) and ``torque_limit`` (N m at the wheel, in (0, 2]: above the wheels'
+      traction limit of 1.44 N m more torque only spins them) override its values.
     - ``timestep`` (None: the drive's, 5 ms): physics step in s, in (0, 0.01] (``TIMESTEP_MAX``) with
       ``1 / (sample_rate * timestep)`` a whole number. v1's 5 ms is the convergence rule's result:
       the largest whole divisor of a 100 ms sample at which the drive figures, the mean utility and
       each utility term agree with 1 ms within 3 % (10 ms: motor_inc 5.7 % off; model README). v0's
       5 ms was chosen because its wall-push and 10,000-epoch checks matched 2 ms. **Measured
-      range** (v0; v1 has no overshoot and holds its heading at 10 ms too): the drive (travel within 3 % of 0.75 m, drift under 2 cm, yaw under 1 deg), a wall
-      push and 2,000 random epochs stay sane up to 12.5 ms; at 14.3 ms the drive drifts 2.7 cm and
-      turns 2.5 deg, at 33 ms it travels only 0.60 m and the stall current halves, at 0.1 s the robot
-      sinks into the floor and drives backwards. 10 ms leaves a margin.
+      range** (``python -m benchmarks.drive --timestep-bound``, model README): on v0 the drive
+      (travel within 3 % of 0.75 m, drift under 2 cm, yaw under 1 deg), a wall push and 2,000 random
+      epochs stay sane up to 12.5 ms; at 14.3 ms the drive drifts 2.7 cm and turns 2.5 deg, at
+      33 ms it travels only 0.60-0.66 m and drifts 8 cm, at 0.1 s the robot sinks into the floor and
+      drives backwards. v1 passes the same checks up to 33 ms and fails at 0.1 s. 10 ms leaves a
+      margin for v0 and keeps v1's utility terms near convergence. The lower bound is 0.1 ms
+      (``TIMESTEP_MIN``), ten times finer than the 1 ms reference of the convergence checks.
     - ``sensor_noise=True`` (a bool); ``ir_noise=0.10`` (relative sigma, WEBOTS; in [0, 1]),
       ``current_noise=0.02`` A (in [0, 2]), ``accel_noise=0.05`` m/s^2 (in [0, 30]) (**choice**).
     - ``current_offset`` (None: the drive's; v1 0.02 A, v0 0.25 A; in [0, 2]) and ``torque_constant``
@@ -213,9 +281,32 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     - ``start_clearance=0.05`` m (>= 0; **choice**), ``render_mode`` (None, "human", "rgb_array"),
       ``width``, ``height`` (whole pixels, from 1 to the scene's offscreen buffer, 640 x 480),
       ``xml_file`` (None, or the path of an existing scene with the same names).
+      ``render_mode="human"`` needs a display: on Linux without ``DISPLAY`` or ``WAYLAND_DISPLAY``
+      the constructor raises ``RuntimeError`` (use "rgb_array" with ``MUJOCO_GL=egl`` or
+      ``osmesa``), because MuJoCo's viewer would end the process inside GLFW; so Gymnasium's
+      ``check_env`` with its defaults fails there with that exception.
+      **A custom scene** in which a wheel can leave the floor meets a limit of the explicit servo:
+      in the air a wheel's inertia about its axle is 2.9e-4 kg m^2, and dt kv / I is 8.6 at 5 ms
+      (3.4 at 2 ms), above Euler's stability bound of 2, so an airborne wheel oscillates between
+      the torque limits (measured: +-6.6 rad/s at 5 ms, up to +-5 rad/s at 2 ms, steady at 1 ms,
+      set-point 3.25 rad/s). On the floor the robot's mass stabilises it; in the bundled flat box no
+      wheel ever lifted (model README).
 
-    ``reset(options=...)`` takes None or a dict whose only key is ``"pose"``; another key (a typo
-    such as ``"posee"``) raises ``ValueError``.
+    ``reset(options=...)`` takes None or a dict whose only key is ``"pose"``, three real numbers
+    (x, y, yaw); another key (a typo such as ``"posee"``) or a pose of strings raises ``ValueError``.
+    ``step`` before the first ``reset`` raises Gymnasium's ``ResetNeeded``, unwrapped too.
+
+    ## State, copies and pickling
+    ``env.unwrapped.get_state()`` returns a ``RobotinoBoxState``: MuJoCo's ``mjSTATE_INTEGRATION``
+    state (the full physics state plus the constraint solver's warm start, controls and applied
+    forces, which the next step starts from), the noise generator, the epoch count, the last 10 Hz
+    sample (the "previous sample" of the next epoch's increments) and the set-points the next ramp
+    starts from. ``set_state(state)`` continues from it bit for bit, in this env or another made with
+    the same settings (``ValueError`` naming the settings that differ). The 9,600-epoch time limit's
+    count is not in it: it lives in Gymnasium's ``TimeLimit`` wrapper. ``copy.deepcopy`` makes a true
+    copy (a new env from the same arguments, given ``get_state()``; the wrappers' counters are
+    copied with them), so a planner can copy the env to look ahead; ``pickle`` does the same. A
+    copy has no renderer or viewer of its own until it renders.
 
     ## Refused states
     If MuJoCo warns during an epoch (a diverged simulation: ``mjWARN_BADQPOS``, ``BADQVEL``,
@@ -232,6 +323,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     - v0: first release (``gym.make("RobotinoBox-v0")`` still gives its published numbers). Later,
       without a change of its numbers: arguments, reset options and diverged states are refused
       (``SimulationError``).
+    - Both, later, without a change of their numbers (issue 22): numpy scalars mean what they print,
+      the timestep has a lower bound and an epoch a size bound, ``ramp_time`` and ``torque_limit``
+      upper bounds, poses of strings and steps before reset are refused, "human" rendering without
+      a display raises, and ``get_state`` / ``set_state`` / ``deepcopy`` / pickle continue an episode.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 2}
@@ -266,29 +361,31 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             start_clearance, utility_accel_unit, render_mode, width, height, xml_file, drive, ramp_time,
             torque_limit,
         )  # fmt: skip
-        self.drive = get_drive(drive).with_overrides(
-            timestep=timestep, current_offset=current_offset, torque_constant=torque_constant,
-            ramp_time=ramp_time, torque_limit=torque_limit,
-        )  # fmt: skip
+        # the overrides are checked under their own names before they reach the Drive
+        overrides = {"timestep": timestep, "current_offset": current_offset, "torque_constant": torque_constant,
+                     "ramp_time": ramp_time, "torque_limit": torque_limit}
+        bounds = {**DRIVE_BOUNDS, "timestep": (TIMESTEP_MIN, TIMESTEP_MAX, "s", False, _TIMESTEP_WHY)}
+        for name, value in overrides.items():
+            if value is not None:
+                overrides[name] = check_real(name, value, *bounds[name])
+        self.drive = get_drive(drive).with_overrides(**overrides)
         timestep, current_offset, torque_constant = (
             self.drive.timestep, self.drive.current_offset, self.drive.torque_constant
         )
         length, width_y = self._check_arena(arena_size)
-        _check_real("speed", speed, 0.0, math.inf, "m/s", low_open=True)
-        _check_real("epoch_duration", epoch_duration, 0.0, math.inf, "s", low_open=True)
-        _check_real("sample_rate", sample_rate, 0.0, math.inf, "Hz", low_open=True)
-        _check_real("timestep", timestep, 0.0, TIMESTEP_MAX, "s", low_open=True, why=_TIMESTEP_WHY)
+        speed = check_real("speed", speed, 0.0, math.inf, "m/s", low_open=True)
+        epoch_duration = check_real("epoch_duration", epoch_duration, 0.0, math.inf, "s", low_open=True)
+        sample_rate = check_real("sample_rate", sample_rate, 0.0, math.inf, "Hz", low_open=True)
+        timestep = check_real("timestep", timestep, *bounds["timestep"])  # a custom Drive's own timestep too
         if not isinstance(sensor_noise, (bool, np.bool_)):
             raise TypeError(
                 f"sensor_noise must be True or False, got {sensor_noise!r} of type {type(sensor_noise).__name__}"
             )
-        _check_real("ir_noise", ir_noise, 0.0, 1.0, "(relative sigma of the reading)")
-        _check_real("current_noise", current_noise, 0.0, 2.0, "A")
-        _check_real("accel_noise", accel_noise, 0.0, 30.0, "m/s^2")
-        _check_real("current_offset", current_offset, 0.0, 2.0, "A")
-        _check_real("torque_constant", torque_constant, 0.0, math.inf, "N m/A", low_open=True)
-        _check_real("bumper_threshold", bumper_threshold, 0.0, math.inf, "N")
-        _check_real("start_clearance", start_clearance, 0.0, math.inf, "m")
+        ir_noise = check_real("ir_noise", ir_noise, 0.0, 1.0, "(relative sigma of the reading)")
+        current_noise = check_real("current_noise", current_noise, 0.0, 2.0, "A")
+        accel_noise = check_real("accel_noise", accel_noise, 0.0, 30.0, "m/s^2")
+        bumper_threshold = check_real("bumper_threshold", bumper_threshold, 0.0, math.inf, "N")
+        start_clearance = check_real("start_clearance", start_clearance, 0.0, math.inf, "m")
         if not isinstance(utility_accel_unit, str):
             raise TypeError(f'utility_accel_unit must be the string "g" or "m/s^2", got {utility_accel_unit!r}')
         if utility_accel_unit not in ("g", "m/s^2"):
@@ -299,6 +396,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
+        if render_mode == "human":
+            check_display()
         for name, value in (("width", width), ("height", height)):
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
                 raise TypeError(
@@ -326,6 +425,19 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             raise ValueError(
                 f"1 / (sample_rate * timestep) must be a whole number of physics steps, got {n_sub:g}"
             )
+        steps = round(n_samples) * round(n_sub)
+        if steps > MAX_STEPS_PER_EPOCH:
+            raise ValueError(
+                f"epoch_duration / timestep must be at most {MAX_STEPS_PER_EPOCH:,} physics steps an epoch, got "
+                f"{steps:,} ({epoch_duration:g} s / {timestep:g} s): the env plans and records each epoch in buffers "
+                f"of {_BYTES_PER_STEP} bytes a step ({MAX_STEPS_PER_EPOCH * _BYTES_PER_STEP / 1e6:.0f} MB at the bound)"
+            )
+        if self.drive.ramp_time > epoch_duration:
+            raise ValueError(
+                f"ramp_time must be at most epoch_duration ({epoch_duration:g} s), got {self.drive.ramp_time:g} s: "
+                f"each epoch's ramp starts from the set-point the last epoch ramped to, so a longer ramp would "
+                f"jump at every epoch"
+            )
         if length / 2 - ROBOT_RADIUS - start_clearance <= 0 or width_y / 2 - ROBOT_RADIUS - start_clearance <= 0:
             raise ValueError(
                 f"arena_size {tuple(arena_size)} leaves no room for the robot (diameter "
@@ -333,15 +445,15 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             )
 
         self.arena_size = (length, width_y)
-        self.speed = float(speed)
+        self.speed = speed
         self.sensor_noise = bool(sensor_noise)
-        self.ir_noise = float(ir_noise)
-        self.current_noise = float(current_noise)
-        self.accel_noise = float(accel_noise)
-        self.current_offset = float(current_offset)
-        self.torque_constant = float(torque_constant)
-        self.bumper_threshold = float(bumper_threshold)
-        self.start_clearance = float(start_clearance)
+        self.ir_noise = ir_noise
+        self.current_noise = current_noise
+        self.accel_noise = accel_noise
+        self.current_offset = current_offset
+        self.torque_constant = torque_constant
+        self.bumper_threshold = bumper_threshold
+        self.start_clearance = start_clearance
         self.utility_accel_unit = utility_accel_unit
         self._accel_unit = G0 if utility_accel_unit == "g" else 1.0
         self.render_mode = render_mode
@@ -352,7 +464,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
 
         self.xml_file = str(xml_file) if xml_file is not None else str(asset_path("robotino", "scene.xml"))
         self.model = self._build_model(self.xml_file, length, width_y)
-        self.model.opt.timestep = float(timestep)
+        self.model.opt.timestep = timestep
         self._apply_drive()
         self.data = mujoco.MjData(self.model)
         self.channel_names = CHANNEL_NAMES
@@ -383,6 +495,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         self._viewer = None
         self._epoch = 0  # epochs since reset, for SimulationError
         self._sim_error: str | None = None  # set when a step was refused, until reset
+        self._needs_reset = True  # until the first reset: step() raises ResetNeeded
         # the robot's centre must stay inside the walls and below their top
         self._box_limits = (length / 2, width_y / 2, WALL_HEIGHT)
         self._views: tuple = (None,)
@@ -396,9 +509,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         values = tuple(arena_size)
         if len(values) != 2:
             raise ValueError(f"arena_size must be {allowed}, got {arena_size!r} ({len(values)} values)")
-        if any(isinstance(v, (bool, np.bool_)) or not isinstance(v, Real) for v in values):
-            raise TypeError(f"arena_size must be {allowed} (bools are not numbers), got {arena_size!r}")
-        length, width_y = (float(v) for v in values)
+        numbers = [as_number(v) for v in values]
+        if None in numbers:
+            raise TypeError(f"arena_size must be {allowed} (bools are not numbers, nor are strings), got {arena_size!r}")
+        length, width_y = numbers
         if not (math.isfinite(length) and math.isfinite(width_y) and length > 0 and width_y > 0):
             raise ValueError(f"arena_size must be {allowed}, got {arena_size!r}")
         return length, width_y
@@ -504,6 +618,89 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         """Seconds of simulated time per env step (one epoch)."""
         return self.model.opt.timestep * self.frame_skip
 
+    # ------------------------------------------------------------------ state, copies, pickling
+    def _config(self) -> dict[str, Any]:
+        """The settings a state belongs to: two envs that share them step alike from the same state."""
+        return {
+            "xml_file": self.xml_file, "arena_size": self.arena_size, "drive": self.drive, "speed": self.speed,
+            "timestep": self.model.opt.timestep, "n_samples": self.n_samples, "n_substeps": self.n_substeps,
+            "sensor_noise": self.sensor_noise, "ir_noise": self.ir_noise, "current_noise": self.current_noise,
+            "accel_noise": self.accel_noise, "current_offset": self.current_offset,
+            "torque_constant": self.torque_constant, "bumper_threshold": self.bumper_threshold,
+            "utility_accel_unit": self.utility_accel_unit,
+            "state_size": mujoco.mj_stateSize(self.model, _STATE_SPEC_COPY),
+        }  # fmt: skip
+
+    def _check_can_continue(self, what: str) -> None:
+        if self._needs_reset:
+            raise ResetNeeded(f"call reset() before {what}: this RobotinoBoxEnv has not been reset yet")
+        if self._sim_error is not None:
+            raise SimulationError(f"call reset() before {what}: an earlier step was refused ({self._sim_error})")
+
+    def get_state(self) -> RobotinoBoxState:
+        """A copy of everything the next ``step`` depends on, for ``set_state`` (here or in a like env).
+
+        The full physics state with the solver's warm start, the noise generator, the epoch count,
+        the last 10 Hz sample and the set-points the next ramp starts from: an env given this state
+        continues bit for bit (tested on v0 and v1). The 9,600-epoch time limit is not in it: its
+        step count lives in Gymnasium's ``TimeLimit`` wrapper (``copy.deepcopy`` of the wrapped env
+        copies it). Raises ``ResetNeeded`` before the first reset and ``SimulationError`` after a
+        refused step, where there is no state to continue from.
+        """
+        self._check_can_continue("get_state()")
+        physics = np.empty(mujoco.mj_stateSize(self.model, _STATE_SPEC_COPY))
+        mujoco.mj_getState(self.model, self.data, physics, _STATE_SPEC_COPY)
+        return RobotinoBoxState(
+            physics=physics, samples=self._samples.copy(), setpoint=self._setpoint.copy(),
+            rng=copy.deepcopy(self.np_random.bit_generator.state), rng_seed=self._np_random_seed,
+            epoch=self._epoch, config=self._config(),
+        )  # fmt: skip
+
+    def set_state(self, state: RobotinoBoxState) -> None:
+        """Continue from ``state`` (from ``get_state`` of this env or of one made with the same settings).
+
+        Raises ``TypeError`` for anything else and ``ValueError`` naming the settings that differ.
+        """
+        if not isinstance(state, RobotinoBoxState):
+            raise TypeError(f"set_state takes a RobotinoBoxState from get_state(), got {type(state).__name__}")
+        mine = self._config()
+        differ = sorted(k for k in mine.keys() | state.config.keys() if mine.get(k) != state.config.get(k))
+        if differ:
+            detail = "; ".join(f"{k}: {state.config.get(k)!r} in the state, {mine.get(k)!r} here" for k in differ)
+            raise ValueError(f"the state belongs to an env with other settings ({detail})")
+        bit_generator = getattr(np.random, state.rng["bit_generator"])()
+        bit_generator.state = copy.deepcopy(state.rng)
+        self._np_random, self._np_random_seed = np.random.Generator(bit_generator), state.rng_seed
+        mujoco.mj_setState(self.model, self.data, state.physics, _STATE_SPEC_COPY)
+        mujoco.mj_forward(self.model, self.data)  # positions of bodies and sensors, for render and info
+        self._samples[:] = state.samples
+        self._setpoint[:] = state.setpoint
+        self._epoch, self._sim_error, self._needs_reset = state.epoch, None, False
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickling keeps the episode: the constructor's arguments and, once reset, ``get_state()``."""
+        d = EzPickle.__getstate__(self)
+        d["robotino_state"] = None if self._needs_reset or self._sim_error else self.get_state()
+        d["robotino_refused"] = self._sim_error
+        d["robotino_recording"] = self._record_state is not None
+        return d
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        EzPickle.__setstate__(self, d)  # a new env from the constructor's arguments
+        if d.get("robotino_state") is not None:
+            self.set_state(d["robotino_state"])
+        if d.get("robotino_refused"):  # refused stays refused, until reset
+            self._sim_error, self._needs_reset = d["robotino_refused"], False
+        if d.get("robotino_recording"):
+            self.record_physics_states()
+
+    def __deepcopy__(self, memo: dict) -> "RobotinoBoxEnv":
+        """A true copy: a new env with the same arguments, continuing from ``get_state()`` bit for bit
+        (a planner may copy the env to look ahead). Renderers and viewers are not copied."""
+        clone = type(self).__new__(type(self))
+        clone.__setstate__(copy.deepcopy(self.__getstate__(), memo))
+        return clone
+
     # ------------------------------------------------------------------ gym API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -514,7 +711,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             x, y, yaw = self._random_pose()
         else:
             x, y, yaw = self._check_pose(pose)
-        self._sim_error, self._epoch = None, 0
+        self._sim_error, self._epoch, self._needs_reset = None, 0, False
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:3] = (x, y, 0.0)
         self.data.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -529,6 +726,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._check_action(action)
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step(): this RobotinoBoxEnv has not been reset yet")
         self._epoch += 1
         target = self._action_ctrl[a]
         if self._ramp is None:
@@ -686,10 +885,14 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         return length / 2 - ROBOT_RADIUS, width_y / 2 - ROBOT_RADIUS
 
     def _check_pose(self, pose: Any) -> tuple[float, float, float]:
-        try:
-            x, y, yaw = (float(v) for v in pose)
-        except (TypeError, ValueError):
-            raise ValueError(f'options["pose"] must be (x, y, yaw) in m, m, rad, got {pose!r}') from None
+        values = None if isinstance(pose, (str, bytes)) or not hasattr(pose, "__iter__") else list(pose)
+        numbers = None if values is None or len(values) != 3 else [as_number(v) for v in values]
+        if numbers is None or None in numbers:
+            raise ValueError(
+                f'options["pose"] must be three real numbers (x, y, yaw) in m, m, rad (bools and strings are not), '
+                f"got {pose!r}"
+            )
+        x, y, yaw = numbers
         if not all(math.isfinite(v) for v in (x, y, yaw)):
             raise ValueError(f'options["pose"] must be finite, got {pose!r}')
         hx, hy = self._free_half_extent()
@@ -720,6 +923,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             self._renderer.update_scene(self.data, camera="overview")
             return self._renderer.render().copy()
         if self._viewer is None:
+            check_display()
             from mujoco import viewer
 
             self._viewer = viewer.launch_passive(self.model, self.data)

@@ -12,7 +12,7 @@ import robotino_env
 from robotino_env import SimulationError
 from robotino_env.robotino_box import TIMESTEP_MAX
 
-ENV_IDS = ["RobotinoBox-v0"]
+ENV_IDS = ["RobotinoBox-v0", "RobotinoBox-v1"]
 
 
 @pytest.fixture(autouse=True)
@@ -155,7 +155,8 @@ def test_a_diverged_or_escaped_state_is_refused(env_id, qvel, words):
         env.step(0)
     obs, _ = env.reset(seed=0, options={"pose": (0.1, 0.0, 0.0)})
     obs, reward, *_ , info = env.step(0)
-    assert np.all(np.isfinite(obs)) and info["x_position"] == pytest.approx(0.1 + 0.07, abs=0.02)
+    # it drives on from the pose (one epoch forward: v0 0.07 m, v1 0.05 m, whose ramp starts from rest)
+    assert np.all(np.isfinite(obs)) and info["x_position"] == pytest.approx(0.1 + 0.06, abs=0.02)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -193,3 +194,113 @@ def test_a_diverging_reset_is_refused(env_id):
 
 def test_simulation_error_is_exported():
     assert robotino_env.SimulationError is SimulationError and issubclass(SimulationError, RuntimeError)
+
+
+# ---------------------------------------------------------------- numbers, bounds, order (issue 22)
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_numpy_scalars_mean_the_number_they_print(env_id):
+    env = construct(
+        env_id, timestep=np.float32(0.005), speed=np.float32(0.15), torque_limit=np.float32(0.8),
+        current_offset=np.int64(0), torque_constant=np.float32(0.05), ir_noise=np.float16(0.1),
+    )  # fmt: skip
+    # float(np.float32(0.005)) is 0.004999999888: a different timestep, which the bound checks would pass
+    assert env.model.opt.timestep == 0.005 and env.drive.timestep == 0.005
+    assert env.speed == 0.15 and env.ir_noise == 0.1 and env.drive.torque_limit == 0.8
+    assert env.current_offset == 0.0 and type(env.current_offset) is float and env.torque_constant == 0.05
+    reference = construct(env_id, current_offset=0.0)
+    np.testing.assert_array_equal(env._action_ctrl, reference._action_ctrl)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize(
+    "kwargs, error, words",
+    [
+        ({"ramp_time": math.inf}, ValueError, "ramp_time must be finite"),
+        ({"ramp_time": "0.3"}, TypeError, "ramp_time must be a real number"),
+        ({"ramp_time": 0.6}, ValueError, "ramp_time must be at most epoch_duration"),
+        ({"torque_limit": 1e9}, ValueError, r"torque_limit must be in \(0, 2\] N m"),
+        ({"torque_limit": np.bool_(True)}, TypeError, "torque_limit"),
+        ({"timestep": 1e-7}, ValueError, r"timestep must be in \[0.0001, 0.01\] s"),
+        ({"timestep": np.float32(0.003)}, ValueError, "whole number of physics steps"),
+        ({"epoch_duration": 1e6}, ValueError, "at most 100,000 physics steps an epoch"),
+        ({"epoch_duration": 10.5, "timestep": 0.0001}, ValueError, "105,000"),
+    ],
+)
+def test_out_of_range_drive_and_buffer_sizes_are_refused(env_id, kwargs, error, words):
+    with pytest.raises(error, match=words):
+        construct(env_id, **kwargs)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_the_bounds_themselves_are_allowed(env_id):
+    fine = construct(env_id, timestep=0.001, torque_limit=2.0, ramp_time=0.5)
+    assert fine.frame_skip == 500 and fine.drive.torque_limit == 2.0
+    longest = construct(env_id, timestep=0.0001, epoch_duration=10.0, sensor_noise=False)
+    assert longest.frame_skip == 100_000  # MAX_STEPS_PER_EPOCH
+    assert longest._sensordata.nbytes + longest._control.nbytes == 100_000 * 176
+
+
+@pytest.mark.parametrize(
+    "field, value, error",
+    [("ramp_time", math.inf, ValueError), ("servo_gain", True, TypeError), ("timestep", "0.005", TypeError),
+     ("current_per_speed", -0.1, ValueError), ("torque_limit", 2.5, ValueError), ("integrator", "verlet", ValueError)],
+)  # fmt: skip
+def test_a_drive_refuses_what_it_cannot_be(field, value, error):
+    from robotino_env.drive import DRIVE_V1
+
+    with pytest.raises(error, match=field):
+        DRIVE_V1.with_overrides(**{field: value})
+    as32 = DRIVE_V1.with_overrides(servo_gain=np.float32(0.45), current_per_speed=np.float32(0.07))
+    assert (as32.servo_gain, as32.current_per_speed) == (0.45, 0.07)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("pose", ["000", ("0", "0", "0"), (0.0, "0.1", 0.0), (True, 0.0, 0.0), b"abc", 0.0])
+def test_a_pose_of_strings_or_bools_is_refused(env_id, pose):
+    env = construct(env_id)
+    with pytest.raises(ValueError, match="three real numbers"):
+        env.reset(seed=0, options={"pose": pose})
+    obs, info = env.reset(seed=0, options={"pose": np.array([0.1, -0.1, 0.5], dtype=np.float32)})
+    assert info["x_position"] == pytest.approx(0.1, abs=2e-3) and info["yaw"] == pytest.approx(0.5, abs=2e-3)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_an_unwrapped_env_refuses_to_step_before_reset(env_id):
+    env = construct(env_id)
+    with pytest.raises(gym.error.ResetNeeded, match=r"call reset\(\) before step\(\)"):
+        env.step(0)
+    with pytest.raises(gym.error.ResetNeeded, match=r"get_state"):
+        env.get_state()
+    env.reset(seed=0)
+    assert np.all(np.isfinite(env.step(0)[0]))
+
+
+# ---------------------------------------------------------------- no display
+def test_human_rendering_without_a_display_is_refused_before_glfw(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match=r'needs a display.*"rgb_array".*MUJOCO_GL=egl'):
+        gym.make("RobotinoBox-v1", render_mode="human")
+
+
+def test_check_env_with_its_defaults_fails_cleanly_without_a_display(tmp_path):
+    """Gymnasium's check_env makes the env in every declared render mode: "human" must raise a Python
+    exception the caller can catch, not end the interpreter from inside GLFW (exit 1, no traceback)."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym, robotino_env\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "try:\n"
+        "    check_env(gym.make('RobotinoBox-v1').unwrapped)\n"
+        "    print('PASSED')\n"
+        "except RuntimeError as e:\n"
+        "    print('CAUGHT', e)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120,
+                         cwd=tmp_path)  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "CAUGHT" in run.stdout and "needs a display" in run.stdout, run.stdout + run.stderr[-2000:]

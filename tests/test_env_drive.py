@@ -117,13 +117,13 @@ def test_v1_sideways_push_settles_at_21_degrees_either_way():
     assert left["drift_last_5s_deg"] < 0.1  # settled
 
 
-def test_v1_sideways_angle_is_set_by_saturation_and_needs_wall_friction():
-    # all three wheels saturate at 0.4 and 0.8 N m: the same force pattern, the same angle
+def test_v1_sideways_angle_is_set_by_the_torque_pattern_and_needs_wall_friction():
+    # at 0.4 N m all three wheels saturate (0.8 N m: all but wheel 1, at 0.752): nearly the same pattern
     assert settle("lateral", torque_limit=0.4)["yaw_deg"] == pytest.approx(21.0, abs=1.5)
-    # at 1.2 N m the outer wheels' demand (kv x 1.875 rad/s = 0.94 N m) no longer saturates
+    # at 1.2 N m the outer wheels are far from their limit (0.77 / 0.84 N m): another pattern, another angle
     assert settle("lateral", torque_limit=1.2)["yaw_deg"] == pytest.approx(10.3, abs=1.5)
-    # the wall must hold the moment R tau / r_w with friction of at most mu N = mu 2 tau / r_w:
-    # below mu = R / (2 R_hull) = 0.36 it cannot, and the robot keeps turning
+    # the wall's static friction must carry T = M / R_b, and T / N = tan(theta), about 0.38 at 21 deg:
+    # with less friction than that it cannot, and the robot keeps turning
     slippery = settle("lateral", wall_friction=0.25)
     assert abs(slippery["yaw_deg"]) > 30.0 and slippery["drift_last_5s_deg"] > 5.0
 
@@ -182,3 +182,48 @@ def test_drive_benchmark_quick_writes_its_table(tmp_path):
     rows = [line for line in text.splitlines() if line.startswith("| v1 |")]
     assert len(rows) == 3  # 5 ms and 1 ms, then the currents
     assert "5 ms" in rows[0] and "1 ms" in rows[1] and " A |" in rows[2]
+
+
+# ---------------------------------------------------------------- why the sideways angle is what it is (issue 22)
+def test_balance_angle_hand_worked():
+    from benchmarks.drive import balance_angle
+
+    # all three saturated, (+t, -t, +t): F = (0, 2t / r_w), M = R t / r_w, so sin(theta) = R / (2 R_b)
+    assert balance_angle([0.8, -0.8, 0.8]) == pytest.approx(math.degrees(math.asin(0.132 / 0.37)), abs=1e-9)
+    assert balance_angle([0.4, -0.4, 0.4]) == pytest.approx(balance_angle([0.8, -0.8, 0.8]), abs=1e-9)  # pattern, not size
+    # (+t, -t, +t) with wheel 1 at 0.752: F = (0.866 (0.8 - 0.752), 0.5 (0.752 + 0.8) + 0.8) / r_w
+    # = (1.039, 38.4) N, M = 0.132 x 0.752 / 0.04 = 2.4816 N m: A cos(theta + phi) = -M / R_b
+    fx, fy, m = 0.866025 * 0.048 / 0.04, (0.5 * 1.552 + 0.8) / 0.04, 0.132 * 0.752 / 0.04
+    theta = math.acos(-m / (0.185 * math.hypot(fx, fy))) - math.atan2(fy, fx)
+    assert balance_angle([0.752, -0.8, 0.8]) == pytest.approx(math.degrees(theta), abs=1e-6)
+    assert math.degrees(theta) == pytest.approx(21.40, abs=0.01)
+
+
+@pytest.mark.parametrize("speed, angle", [(0.10, 9.7), (0.15, 21.5)])
+def test_v1_sideways_angle_follows_the_speed_through_the_p_servo_torques(speed, angle):
+    """The settled heading is the static balance of the measured wheel torques (model README): it
+    moves with the speed because the P servo's torques do, with wheel 1 unsaturated at 0.15 m/s."""
+    from benchmarks.drive import settle_forces
+
+    r = settle_forces(speed)
+    assert r["yaw_deg"] == pytest.approx(angle, abs=0.3)
+    assert r["balance_deg"] == pytest.approx(r["yaw_deg"], abs=0.3)
+    assert r["t_over_n"] < 0.5  # inside the friction cone of the 0.5 wall friction: static, not sliding
+    assert abs(r["torques"][0]) < 0.8 - 0.03  # wheel 1 is not saturated (0.546 / 0.752 N m)
+    assert np.max(np.abs(r["wheel_speeds"])) > 0.1  # the stalled wheels creep
+
+
+def test_v1_an_airborne_wheel_oscillates_at_5_ms_and_not_at_1_ms():
+    """The explicit servo's limit for custom scenes (env docstring): in the air dt kv / I = 8.6 at 5 ms."""
+    spread = {}
+    for ts in (0.005, 0.001):
+        env = RobotinoBoxEnv(sensor_noise=False, timestep=ts)
+        env.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
+        env.model.opt.gravity[:] = 0.0
+        env.data.qpos[2], env.data.qvel[:] = 0.2, 0.0  # floating: no wheel touches the floor
+        env.step(0)
+        env.step(0)
+        speeds = env._sensordata[0, env.frame_skip - 40 : env.frame_skip, 16:19]  # wheel speeds, last 40 steps
+        spread[ts] = float(np.ptp(speeds[:, 0]))
+    assert spread[0.005] > 10.0  # between the torque limits: +-6.6 rad/s around a 3.25 rad/s set-point
+    assert spread[0.001] < 0.01  # steady

@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import mujoco
+import numpy as np
 
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -112,3 +113,20 @@ def get_drive(drive: "str | Drive") -> Drive:
     if isinstance(drive, str) and drive in DRIVES:
         return DRIVES[drive]
     raise ValueError(f"drive must be one of {sorted(DRIVES)} or a robotino_env.drive.Drive, got {drive!r}")
+
+
+def ramp_share(ramp_time: float, timestep: float, first: int, count: int) -> np.ndarray:
+    """Share of a set-point change applied at physics steps ``first`` .. ``first + count - 1``.
+
+    The steps are counted from the change (step 1 is the first step after it): a smoothstep,
+    s(x) = 3x^2 - 2x^3 with x = min(k dt / ramp_time, 1), where step k runs with the value at its
+    end, t = k dt. The wheel set-point at step k is ``s_k * (target - start) + start``. RobotinoBox
+    changes set-points at each epoch's start (``first=1, count=frame_skip``); the REST twin at any
+    physics step (``first`` the steps since the last change, plus one). Both call this one
+    function, so that their set-points are the same numbers. ``ramp_time`` 0 gives all ones.
+    """
+    k = np.arange(first, first + count, dtype=np.float64)
+    if ramp_time <= 0.0:
+        return np.ones_like(k)
+    x = np.minimum(k * timestep / ramp_time, 1.0)
+    return x * x * (3.0 - 2.0 * x)

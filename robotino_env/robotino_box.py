@@ -16,29 +16,29 @@ from gymnasium.utils import EzPickle
 from mujoco import rollout
 
 from robotino_env.assets_path import asset_path
-from robotino_env.drive import INTEGRATORS, Drive, get_drive
-from robotino_env.sensors import G0, ir_voltage, motor_current, utility_terms
-
-#: Channel names of the observation, in order (bumper, M1-M3, accel_x/y/z, IR1-IR9).
-CHANNEL_NAMES: tuple[str, ...] = (
-    ("bumper", "M1", "M2", "M3", "accel_x", "accel_y", "accel_z")
-    + tuple(f"IR{i}" for i in range(1, 10))
+from robotino_env.drive import INTEGRATORS, Drive, get_drive, ramp_share
+from robotino_env.robot import (  # noqa: F401 (the old names stay importable from here)
+    ACTION_DIRECTIONS,
+    ACTION_NAMES,
+    CHANNEL_NAMES,
+    G0,
+    GEAR,
+    ROBOT_RADIUS,
+    WHEEL_ANGLES_DEG,
+    WHEEL_DISTANCE,
+    WHEEL_RADIUS,
+    epoch_observation,
+    utility,
+    utility_terms,
+    wheel_speeds,
 )
-#: Action names, index = action.
-ACTION_NAMES: tuple[str, ...] = ("forward", "backward", "left", "right")
-#: Unit body-velocity directions of the four actions in the robot frame (x forward, y left).
-ACTION_DIRECTIONS = np.array([(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)])
+from robotino_env.robot import OBS_HIGH as _OBS_HIGH
+from robotino_env.robot import OBS_LOW as _OBS_LOW
+from robotino_env.sensors import ir_voltage, motor_current
 
-WHEEL_ANGLES_DEG = (60.0, 180.0, 300.0)  # API2, PLAYER
-WHEEL_RADIUS = 0.040  # m, API2
-WHEEL_DISTANCE = 0.132  # m from the centre, API2
-GEAR = 16.0  # API2
-ROBOT_RADIUS = 0.185  # m, bumper ring
 WALL_THICKNESS = 0.05
 WALL_HEIGHT = 0.25
 
-_OBS_LOW = np.array([0.0] + [0.0] * 3 + [-30.0] * 3 + [0.0] * 9, dtype=np.float32)
-_OBS_HIGH = np.array([1.0] + [2.0] * 3 + [30.0] * 3 + [3.5] * 9, dtype=np.float32)
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _N_SENSORDATA = 19  # the 16 channels' raw values, then the three wheel speeds (actuatorvel)
 
@@ -76,20 +76,6 @@ def _check_real(
     v = float(value)
     if not (math.isfinite(v) and (v > low if low_open else v >= low) and v <= high):
         raise ValueError(f"{name} must be {allowed}, got {value!r}{why}")
-
-
-def wheel_speeds(velocity_xy: np.ndarray, omega: float = 0.0) -> np.ndarray:
-    """Inverse kinematics of the three omniwheels (API2 ``project()``).
-
-    w_i = (d_i . v + R * omega) / r_w with d_i = (-sin a_i, cos a_i).
-
-    :param velocity_xy: body velocity (vx, vy) in m/s, robot frame.
-    :param omega: yaw rate in rad/s.
-    :return: wheel speeds in rad/s, shape (3,).
-    """
-    a = np.radians(WHEEL_ANGLES_DEG)
-    d = np.stack([-np.sin(a), np.cos(a)], axis=1)
-    return (d @ np.asarray(velocity_xy, dtype=np.float64) + WHEEL_DISTANCE * omega) / WHEEL_RADIUS
 
 
 class RobotinoBoxEnv(gym.Env, EzPickle):
@@ -461,9 +447,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         """
         if self.drive.ramp_time <= 0.0:
             return None
-        k = np.arange(1, self.frame_skip + 1, dtype=np.float64)[:, None]
-        x = np.minimum(k * self.model.opt.timestep / self.drive.ramp_time, 1.0)
-        return x * x * (3.0 - 2.0 * x)
+        return ramp_share(self.drive.ramp_time, self.model.opt.timestep, 1, self.frame_skip)[:, None]
 
     def _check_model_limits(self) -> None:
         """Refuse a speed the servos' ctrlrange would clip, and a render size the framebuffer lacks."""
@@ -540,7 +524,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         samples = self._simulate(self.frame_skip)
         obs = self._epoch_observation(samples)
         terms = utility_terms(obs[0], self._samples[:, 1:4], self._samples[:, 4:7], self._accel_unit)
-        reward = terms["bumper"] + terms["motor_avg"] + terms["motor_inc"] + terms["accel"]
+        reward = utility(terms)
         info = self._pose_info()
         info["utility_terms"] = terms
         if self.render_mode == "human":
@@ -636,9 +620,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         raise SimulationError(f"{msg}. What to do: call reset(); {todo}")
 
     def _epoch_observation(self, samples: np.ndarray) -> np.ndarray:
-        obs = samples.mean(axis=0).astype(np.float32)
-        obs[0] = samples[-1, 0]  # bumper: the last sample, so leaving a wall is not punished
-        return obs
+        return epoch_observation(samples)  # bumper: the last sample, so leaving a wall is not punished
 
     def _pose_info(self) -> dict[str, Any]:
         q = self.data.qpos

@@ -7,6 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
+# The utility lives in robotino_env.robot (one definition for the simulated and the real env);
+# imported here so that the old names stay importable.
+from robotino_env.robot import G0, UTILITY_WEIGHTS, utility_terms  # noqa: F401
+
 #: Sharp GP2D120 / GP2Y0A41SK0F voltage table of the Robotino API2 (via FAWKES), as
 #: (volts, metres) pairs. Between 4 and 41 cm the reading is interpolated linearly in this table.
 IR_TABLE_API2 = np.array(
@@ -63,43 +67,3 @@ def motor_current(
     """
     i = offset + np.abs(np.asarray(torque, dtype=np.float64)) / (gear * torque_constant)
     return np.clip(i, 0.0, 2.0)
-
-
-#: Weights of the paper's utility (Methods A).
-UTILITY_WEIGHTS = {"bumper": 1.0, "motor_avg": 0.2, "motor_inc": 0.2, "accel": 0.2}
-
-
-#: Standard gravity: the utility measures acceleration changes in g (see ``utility_terms``).
-G0 = 9.80665
-
-
-def utility_terms(
-    bumper: float, currents: np.ndarray, accels: np.ndarray, accel_unit: float = G0
-) -> dict[str, float]:
-    """The paper's utility, term by term, each already weighted (so each is <= 0).
-
-    u = -bumper - sum_m 0.2 * motor_avg - sum_m 0.2 * motor_inc - 0.2 * max_xyz |d_accel|
-
-    :param bumper: the epoch's bumper channel (0 or 1).
-    :param currents: (1 + n_samples, 3) motor currents in A: row 0 is the last 10 Hz sample of the
-        previous epoch, rows 1.. the epoch's samples. motor_avg averages rows 1..; motor_inc is each
-        motor's largest rise between consecutive rows; both clipped to [0, 2].
-    :param accels: (1 + n_samples, 3) accelerometer samples in m/s^2, rows as for ``currents``;
-        d_accel is each axis's largest absolute change between consecutive rows, in units of
-        ``accel_unit``, clipped to [0, 2].
-    :param accel_unit: the unit of d_accel in m/s^2: g (default) or 1.0 for m/s^2. The paper's range
-        [-2, 2] is the full scale of a +-2 g MEMS accelerometer; in m/s^2 every direction change
-        saturates the term (see the env docstring for the measurement behind the default).
-    :return: dict with keys bumper, motor_avg, motor_inc, accel.
-    """
-    w = UTILITY_WEIGHTS
-    motor_avg = np.minimum(np.maximum(currents[1:].mean(axis=0), 0.0), 2.0)
-    steps = currents[1:] - currents[:-1]
-    motor_inc = np.minimum(np.maximum(steps.max(axis=0), 0.0), 2.0)
-    d_accel = min(float(np.abs(accels[1:] - accels[:-1]).max()) / accel_unit, 2.0)
-    return {
-        "bumper": -w["bumper"] * float(bumper),
-        "motor_avg": -w["motor_avg"] * float(motor_avg.sum()),
-        "motor_inc": -w["motor_inc"] * float(motor_inc.sum()),
-        "accel": -w["accel"] * d_accel,
-    }

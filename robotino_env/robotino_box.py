@@ -531,6 +531,33 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             self.render()
         return obs, float(reward), False, False, info
 
+    # ------------------------------------------------------------------ the REST twin's access
+    @property
+    def last_sample(self) -> np.ndarray:
+        """The latest 10 Hz sample (16 values in observation order, float64, noise included): the last
+        of the last epoch, of reset's settling sample or of :meth:`simulate_sample`."""
+        return self._samples[-1].copy()
+
+    def simulate_sample(self, control: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance one 10 Hz sample (``n_substeps`` physics steps) with the given wheel set-points.
+
+        For ``robotino_env.twin``, whose set-points change at any physics step: ``step`` is this with
+        the epoch's ramp, five samples at a time (``tests/test_twin.py`` checks that both give the same
+        numbers). Noise is drawn from ``self.np_random`` as in ``step``.
+
+        :param control: (n_substeps, 3) wheel set-points in rad/s, one row per physics step.
+        :return: the sample (16,) in observation order, and the wheel speeds (rad/s) after each
+            physics step, (n_substeps, 3), for odometry.
+        """
+        n = self.n_substeps
+        control = np.asarray(control, dtype=np.float64)
+        if control.shape != (n, self.model.nu):
+            raise ValueError(f"control must have shape ({n}, {self.model.nu}), got {control.shape}")
+        self._control[0, :n] = control
+        sample = self._simulate(n)[0].copy()
+        self._samples[-1] = sample
+        return sample, self._sensordata[0, :n, 16:19].copy()
+
     # ------------------------------------------------------------------ physics and sensors
     def _simulate(self, nstep: int) -> np.ndarray:
         """Advance ``nstep`` physics steps with the current control; fill the 10 Hz samples.

@@ -86,9 +86,12 @@ def body_velocity(wheel: np.ndarray) -> np.ndarray:
 
     The exact inverse of :func:`wheel_speeds` (the 3 x 3 matrix is invertible for the 120 deg layout).
     """
-    a = np.radians(WHEEL_ANGLES_DEG)
-    m = np.column_stack([-np.sin(a), np.cos(a), np.full(3, WHEEL_DISTANCE)]) / WHEEL_RADIUS
-    return np.asarray(wheel, dtype=np.float64) @ np.linalg.inv(m).T
+    return np.asarray(wheel, dtype=np.float64) @ _FORWARD_T
+
+
+_A = np.radians(WHEEL_ANGLES_DEG)
+# wheel = M @ (vx, vy, omega); the forward kinematics is its inverse (transposed for row vectors)
+_FORWARD_T = np.linalg.inv(np.column_stack([-np.sin(_A), np.cos(_A), np.full(3, WHEEL_DISTANCE)]) / WHEEL_RADIUS).T
 
 
 def epoch_observation(samples: np.ndarray) -> np.ndarray:

@@ -1,0 +1,138 @@
+"""The Robotino's REST API as the twin serves it and RobotinoReal-v1 reads it (one place for both).
+
+Facts (the openrobotino wiki's "Rest api" page, images V4 and later, port 80; public clients such as
+REC's ``ros-robotino-rest-pkg``): ``POST`` (or ``PUT``) ``/data/omnidrive`` with the body
+``[vx, vy, omega]`` (m/s, m/s, rad/s) as raw text or JSON and a query parameter ``sid=<name>``,
+re-sent at least every 200 ms or the robot stops; ``GET /data/distancesensorarray`` (9 values),
+``/data/bumper`` (``{"value": bool}``), ``/data/odometry`` (``[x, y, rot, vx, vy, omega, seq]``),
+``/data/analoginputarray`` (8 values), ``/data/powermanagement`` and ``/data/controllerinfo``
+(objects).
+
+**Unit of distancesensorarray, not verified on hardware.** The wiki gives none, and the server's
+source is not public. API2's ``DistanceSensorArray::distances()`` gives metres (0.41 with nothing in
+range) and public clients treat the REST values the same way (REC's own ROS bridge publishes them
+without a unit). The twin therefore serves metres, converted from its voltages through API2's
+Sharp table (:func:`ir_distance`), and RobotinoReal-v1 turns them back into the volts of the
+observation through the same table (``sensors.ir_voltage``, ``ir_unit="m"``). A robot whose server
+sends volts is read with ``ir_unit="V"``. Through metres, volts below 0.30 V read 0.30 V and above
+2.55 V (closer than 4 cm) read 2.55 V: the table's ends.
+
+**Accelerometer.** The paper's robot carried an add-on accelerometer on analog inputs 0-2
+(AUTHORS). Its calibration is the user's to set (``AccelCalibration``); the default, used by the
+twin, is a **choice**: 5.0 V at 0 m/s^2 and 0.15 V per m/s^2, so that the observation's +-30 m/s^2
+span 0.5-9.5 V inside the inputs' 0-10 V.
+
+Motor currents are not in the REST API: they come from API2 (``robotino_env.api2``) or, against
+the twin, from its ``/sim/currents``.
+"""
+
+from __future__ import annotations
+
+import http.client
+import json
+import math
+import socket
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robotino_env.sensors import IR_TABLE_API2
+
+#: Seconds after the last omnidrive command at which the robot stops (wiki: at least every 200 ms).
+WATCHDOG_S = 0.2
+#: The robot's namespace and the twin's own (simulation-only controls never live under /data/).
+DATA_PREFIX = "/data/"
+SIM_PREFIX = "/sim/"
+N_DISTANCE_SENSORS = 9
+N_ANALOG_INPUTS = 8
+
+# API2's table in increasing volts (decreasing distance) for np.interp.
+_ORDER = np.argsort(IR_TABLE_API2[:, 0])
+_V_ASC = IR_TABLE_API2[_ORDER, 0].copy()
+_D_ASC = IR_TABLE_API2[_ORDER, 1].copy()
+
+
+def ir_distance(volts: np.ndarray | float) -> np.ndarray:
+    """Distance in m that API2's table gives for a voltage: linear between its points, held at its ends
+    (0.41 m at 0.30 V and below, 0.04 m at 2.55 V and above)."""
+    return np.interp(volts, _V_ASC, _D_ASC)
+
+
+@dataclass(frozen=True)
+class AccelCalibration:
+    """Volts on analog inputs ``inputs`` = ``zero_v`` + ``volts_per_ms2`` * acceleration (m/s^2), per axis."""
+
+    inputs: tuple[int, int, int] = (0, 1, 2)
+    zero_v: tuple[float, float, float] = (5.0, 5.0, 5.0)
+    volts_per_ms2: tuple[float, float, float] = (0.15, 0.15, 0.15)
+
+    def __post_init__(self) -> None:
+        if len(self.inputs) != 3 or len(set(self.inputs)) != 3 or not all(
+            isinstance(i, int) and 0 <= i < N_ANALOG_INPUTS for i in self.inputs
+        ):
+            raise ValueError(f"inputs must be three different analog inputs in 0..7, got {self.inputs!r}")
+        if len(self.zero_v) != 3 or not all(math.isfinite(v) for v in self.zero_v):
+            raise ValueError(f"zero_v must be three finite volts, got {self.zero_v!r}")
+        if len(self.volts_per_ms2) != 3 or not all(math.isfinite(g) and g != 0 for g in self.volts_per_ms2):
+            raise ValueError(f"volts_per_ms2 must be three finite non-zero gains, got {self.volts_per_ms2!r}")
+
+    def to_volts(self, accel: np.ndarray) -> np.ndarray:
+        """The 8 analog inputs for an acceleration (3,): the three axes on ``inputs``, 0 V elsewhere."""
+        out = np.zeros(N_ANALOG_INPUTS)
+        out[list(self.inputs)] = np.asarray(self.zero_v) + np.asarray(self.volts_per_ms2) * np.asarray(accel)
+        return out
+
+    def to_accel(self, analog: Any) -> np.ndarray:
+        """Acceleration (3,) in m/s^2 from the 8 analog inputs."""
+        v = np.asarray(analog, dtype=np.float64)[list(self.inputs)]
+        return (v - np.asarray(self.zero_v)) / np.asarray(self.volts_per_ms2)
+
+
+DEFAULT_ACCEL_CALIBRATION = AccelCalibration()
+
+
+class RestError(RuntimeError):
+    """The server answered with an error status, or with a body that is not what the API says."""
+
+
+class Connection:
+    """One persistent HTTP/1.1 connection (standard library), re-opened after a failure.
+
+    Not thread-safe: each thread makes its own. ``request`` raises ``OSError`` (or a subclass)
+    when the server cannot be reached, ``RestError`` when it answers with an error.
+    """
+
+    def __init__(self, host: str, port: int, timeout: float, sid: str) -> None:
+        self.host, self.port, self.timeout, self.sid = host, port, timeout, sid
+        self._conn: http.client.HTTPConnection | None = None
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+    def request(self, method: str, path: str, body: Any = None) -> Any:
+        data = None if body is None else json.dumps(body, allow_nan=False).encode()
+        if self._conn is None:
+            self._conn = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
+            self._conn.connect()
+            self._conn.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        sep = "&" if "?" in path else "?"
+        url = f"{path}{sep}sid={self.sid}" if path.startswith(DATA_PREFIX) else path
+        headers = {"Content-Type": "application/json"} if data is not None else {}
+        try:
+            self._conn.request(method, url, body=data, headers=headers)
+            resp = self._conn.getresponse()
+            raw = resp.read()
+        except (OSError, http.client.HTTPException, socket.timeout) as exc:
+            self.close()
+            raise ConnectionError(f"{method} http://{self.host}:{self.port}{path}: {exc!r}") from exc
+        if resp.status != 200:
+            raise RestError(f"{method} {path} answered {resp.status}: {raw[:300].decode(errors='replace')}")
+        if not raw.strip():
+            return None
+        try:
+            return json.loads(raw)
+        except ValueError as exc:
+            raise RestError(f"{method} {path}: the body is not JSON: {raw[:100]!r}") from exc

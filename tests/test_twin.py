@@ -1,0 +1,212 @@
+"""The REST twin (robotino_env.twin), over loopback HTTP only: request shapes, drive, watchdog, bad requests."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import math
+import threading
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from robotino_env import rest, robot
+from robotino_env.sensors import ir_voltage
+from robotino_env.twin import TwinSimulation, start_twin
+
+
+def _raw(port: int, method: str, path: str, body: bytes | None = None, headers: dict | None = None):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
+    try:
+        c.request(method, path, body=body, headers=headers or {})
+        r = c.getresponse()
+        data = r.read()
+        return r.status, (json.loads(data) if data else None)
+    finally:
+        c.close()
+
+
+@pytest.fixture
+def twin():
+    server = start_twin(clock="lockstep", seed=0)
+    yield server
+    server.close()
+
+
+def test_lockstep_samples_are_robotinobox_steps():
+    """Commands at epoch boundaries, re-sent every sample: the twin's samples are RobotinoBox-v1's.
+
+    Bit for bit while the action changes; RobotinoBox re-bases its ramp at every epoch start, which
+    the twin cannot see, so a repeated action's set-points can differ by 1 ulp (2e-16 rad/s). Measured:
+    the float32 observations stayed equal over 400 epochs (seeds 11, 12); rewards within 1e-15.
+    """
+    sim = TwinSimulation("RobotinoBox-v1", clock="lockstep", seed=11)
+    box = gym.make("RobotinoBox-v1").unwrapped
+    box.reset(seed=11)
+    assert np.array_equal(sim.sample, box.last_sample)
+    prev = sim.sample.copy()
+    rng = np.random.default_rng(2)
+    actions = [int(a) for a in rng.integers(4, size=40)]
+    actions[:6] = [0, 1, 2, 3, 1, 0]  # changes only: bit for bit
+    for e, a in enumerate(actions):
+        v = robot.SPEED * robot.ACTION_DIRECTIONS[a]
+        rows = []
+        for _ in range(robot.SAMPLES_PER_EPOCH):
+            sim.omnidrive(float(v[0]), float(v[1]), 0.0)
+            sim.advance(1)
+            rows.append(sim.sample.copy())
+        rows = np.array(rows)
+        obs, reward, *_ = box.step(a)
+        both = np.vstack([prev, rows])
+        terms = robot.utility_terms(rows[-1, 0], both[:, 1:4], both[:, 4:7])
+        if e < 6:
+            assert np.array_equal(rows, box._samples[1:]) and robot.utility(terms) == reward, e
+        np.testing.assert_allclose(robot.epoch_observation(rows), obs, rtol=0, atol=1e-6)
+        assert robot.utility(terms) == pytest.approx(reward, abs=1e-12)
+        prev = rows[-1]
+    assert sim.watchdog_stops == 0
+    sim.stop()
+
+
+def test_request_shapes_raw_text_json_put_and_sid(twin):
+    port = twin.port
+    assert _raw(port, "POST", "/data/omnidrive?sid=test", b"[0.1,0,0]") == (200, {})  # raw text, no type
+    assert _raw(port, "PUT", "/data/omnidrive?sid=test", b"[0.1, 0, 0]", {"Content-Type": "application/json"})[0] == 200
+    assert _raw(port, "POST", "/data/omnidrive", b'{"vx": 0.1, "vy": 0.0, "omega": 0}')[0] == 200
+    log = _raw(port, "GET", "/sim/log")[1]
+    assert [e["sid"] for e in log] == ["test", "test", ""] and log[-1]["v"] == [0.1, 0.0, 0.0]
+    _raw(port, "POST", "/sim/advance", b'{"samples": 3}')
+    status, dist = _raw(port, "GET", "/data/distancesensorarray?sid=test")
+    assert status == 200 and len(dist) == 9 and all(0.04 <= d <= 0.41 for d in dist)
+    status, bumper = _raw(port, "GET", "/data/bumper")
+    assert status == 200 and set(bumper) == {"value"} and isinstance(bumper["value"], bool)
+    odo = _raw(port, "GET", "/data/odometry")[1]
+    assert len(odo) == 7 and odo[6] == 3 and odo[0] > 0.0  # [x, y, rot, vx, vy, omega, seq]
+    analog = _raw(port, "GET", "/data/analoginputarray")[1]
+    assert len(analog) == 8 and analog[3:] == [0.0] * 5
+    # the accelerometer's z axis reads gravity through the calibration: 5 V + 0.15 V per m/s^2
+    assert rest.DEFAULT_ACCEL_CALIBRATION.to_accel(analog)[2] == pytest.approx(9.81, abs=1.0)
+    info = _raw(port, "GET", "/data/controllerinfo")[1]
+    assert info["twin"] is True and info["clock"] == "lockstep"
+    assert _raw(port, "GET", "/data/powermanagement")[1]["voltage"] == 24.0
+    assert len(_raw(port, "GET", "/sim/currents")[1]) == 3
+
+
+@pytest.mark.parametrize(
+    "body",
+    [b"[0.1,0]", b"[0.1,0,0,0]", b"[NaN,0,0]", b"[Infinity,0,0]", b"[1e999,0,0]", b'["0.1",0,0]', b"[true,0,0]",
+     b"[0.1,0,", b"", b"{}", b'{"vx": 1, "vy": 0}', b"\xff\xfe", b"null"],
+)  # fmt: skip
+def test_bad_omnidrive_is_400_and_changes_nothing(twin, body):
+    port = twin.port
+    before = _raw(port, "GET", "/sim/state")[1], _raw(port, "GET", "/sim/log")[1]
+    status, payload = _raw(port, "POST", "/data/omnidrive", body)
+    assert status == 400 and isinstance(payload["error"], str)
+    assert (_raw(port, "GET", "/sim/state")[1], _raw(port, "GET", "/sim/log")[1]) == before
+
+
+def test_unknown_paths_methods_and_sim_controls(twin):
+    port = twin.port
+    assert _raw(port, "GET", "/data/nothing")[0] == 404
+    assert _raw(port, "GET", "/omnidrive")[0] == 404
+    assert _raw(port, "GET", "/data/omnidrive")[0] == 405
+    assert _raw(port, "POST", "/data/bumper", b"[]")[0] == 405
+    for body in (b'{"samples": 0}', b'{"samples": 1.5}', b'{"samples": true}', b"[1]", b'{"samples": 1, "x": 2}'):
+        assert _raw(port, "POST", "/sim/advance", body)[0] == 400, body
+    for body in (b'{"seed": -1}', b'{"seed": "a"}', b'{"pose": [0, 0]}', b'{"pose": [9, 0, 0]}', b'{"posee": 1}'):
+        assert _raw(port, "POST", "/sim/reset", body)[0] == 400, body
+    state = _raw(port, "POST", "/sim/reset", b'{"seed": 3, "pose": [0.1, -0.1, 0.5]}')[1]
+    assert state["pose"]["x_position"] == pytest.approx(0.1, abs=2e-3) and state["pose"]["yaw"] == pytest.approx(0.5, abs=1e-2)
+
+
+def test_wall_clock_twin_refuses_advance_and_follows_the_scaled_clock():
+    server = start_twin(clock="wall", time_scale=10.0, seed=0)
+    try:
+        assert _raw(server.port, "POST", "/sim/advance", b'{"samples": 1}')[0] == 409
+        t0, s0 = time.monotonic(), _raw(server.port, "GET", "/sim/state")[1]["time"]
+        time.sleep(0.6)
+        t1, s1 = time.monotonic(), _raw(server.port, "GET", "/sim/state")[1]["time"]
+        # simulated time advances 10x the wall clock, a sample (0.1 s simulated) behind at most, plus load
+        assert (s1 - s0) == pytest.approx(10.0 * (t1 - t0), abs=0.35)
+    finally:
+        server.close()
+
+
+def test_watchdog_stops_the_wheels_200_ms_after_the_last_command(twin):
+    port = twin.port
+    _raw(port, "POST", "/data/omnidrive", b"[0.15,0,0]")
+    t_cmd = _raw(port, "GET", "/sim/state")[1]["time"]
+    _raw(port, "POST", "/sim/advance", b'{"samples": 1}')
+    moving = _raw(port, "GET", "/sim/state")[1]
+    assert moving["watchdog_stops"] == 0 and np.abs(moving["wheel_setpoints"]).max() > 0.5  # 100 ms into the ramp: 0.26 of 3.25 rad/s
+    _raw(port, "POST", "/sim/advance", b'{"samples": 6}')
+    state, log = _raw(port, "GET", "/sim/state")[1], _raw(port, "GET", "/sim/log")[1]
+    assert state["watchdog_stops"] == 1 and state["wheel_setpoints"] == [0.0, 0.0, 0.0]
+    assert log[-1]["kind"] == "watchdog" and log[-1]["time"] == pytest.approx(t_cmd + rest.WATCHDOG_S, abs=1e-9)
+    odo1 = _raw(port, "GET", "/data/odometry")[1]
+    _raw(port, "POST", "/sim/advance", b'{"samples": 5}')
+    odo2 = _raw(port, "GET", "/data/odometry")[1]
+    assert abs(odo2[0] - odo1[0]) < 1e-3  # standing
+
+
+def test_odometry_follows_the_simulated_motion():
+    """2 s forward: the odometry's travel matches the body's travel in the simulation within 5 mm."""
+    sim = TwinSimulation("RobotinoBox-v1", clock="lockstep", seed=0)
+    sim.reset(pose=(-0.3, 0.0, 0.0))
+    x0 = float(sim.env.data.qpos[0])
+    for _ in range(20):
+        sim.omnidrive(0.15, 0.0, 0.0)
+        sim.advance(1)
+    travel = float(sim.env.data.qpos[0]) - x0
+    # 2 s at 0.15 m/s less half the 0.3 s ramp: about 0.28 m
+    assert travel == pytest.approx(0.15 * (2.0 - 0.15), abs=0.02)
+    assert sim.odometry[0] == pytest.approx(travel, abs=0.005) and abs(sim.odometry[1]) < 0.005
+    sim.stop()
+
+
+def test_concurrent_clients(twin):
+    port, errors, n_threads, n_each = twin.port, [], 8, 25
+
+    def client(k: int) -> None:
+        c = rest.Connection("127.0.0.1", port, 5.0, f"client{k}")
+        try:
+            for i in range(n_each):
+                c.request("POST", "/data/omnidrive", [0.0, 0.05 * (k % 2), 0.0])
+                assert len(c.request("GET", "/data/distancesensorarray")) == 9
+                if k == 0:
+                    c.request("POST", "/sim/advance", {"samples": 1})
+        except Exception as exc:  # noqa: BLE001
+            errors.append(exc)
+        finally:
+            c.close()
+
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(n_threads)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    assert not errors
+    log = _raw(port, "GET", "/sim/log")[1]
+    assert len([e for e in log if e["kind"] == "omnidrive"]) == n_threads * n_each
+    assert {e["sid"] for e in log} == {f"client{k}" for k in range(n_threads)}
+
+
+def test_ir_distance_round_trip():
+    """Volts inside API2's table survive the metres of the REST API; its ends clamp."""
+    v = np.linspace(0.3, 2.55, 200)
+    np.testing.assert_allclose(ir_voltage(rest.ir_distance(v)), v, atol=1e-12)
+    assert rest.ir_distance(0.2) == 0.41 and rest.ir_distance(3.0) == 0.04
+    # by hand, between the table's points (1.30 V, 0.10 m) and (0.30, 0.41) / (0.39, 0.35)
+    assert rest.ir_distance(1.30) == pytest.approx(0.10) and rest.ir_distance(0.345) == pytest.approx(0.38)
+
+
+def test_accel_calibration_by_hand():
+    cal = rest.AccelCalibration(inputs=(2, 0, 5), zero_v=(2.5, 5.0, 1.0), volts_per_ms2=(0.1, -0.2, 0.05))
+    volts = cal.to_volts(np.array([1.0, 2.0, 10.0]))
+    assert volts.tolist() == pytest.approx([4.6, 0, 2.6, 0, 0, 1.5, 0, 0])
+    np.testing.assert_allclose(cal.to_accel(volts), [1.0, 2.0, 10.0], atol=1e-12)
+    with pytest.raises(ValueError):
+        rest.AccelCalibration(inputs=(0, 0, 1))
+    assert not math.isnan(rest.DEFAULT_ACCEL_CALIBRATION.to_volts(np.zeros(3))[0])

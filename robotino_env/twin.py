@@ -295,6 +295,13 @@ class _Handler(BaseHTTPRequestHandler):
         # headers and body leave in separate writes: without this, Nagle's algorithm and the client's
         # delayed ACK hold each answer back for 40 ms
         self.connection.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        with self.server.clients_lock:
+            self.server.clients.add(self.connection)
+
+    def finish(self) -> None:
+        with self.server.clients_lock:
+            self.server.clients.discard(self.connection)
+        super().finish()
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 (the base class's name)
         if self.server.verbose:
@@ -435,6 +442,8 @@ class TwinServer(ThreadingHTTPServer):
         super().__init__((host, port), _Handler)
         self.sim, self.verbose = sim, verbose
         self._serve_thread: threading.Thread | None = None
+        self.clients: set[socket.socket] = set()  # open client connections, cut by close()
+        self.clients_lock = threading.Lock()
 
     @property
     def port(self) -> int:
@@ -447,12 +456,18 @@ class TwinServer(ThreadingHTTPServer):
         return self
 
     def close(self) -> None:
-        """Stop serving and the simulation clock; close the socket."""
+        """Stop serving, cut every open connection (as a robot switched off would), stop the clock."""
         if self._serve_thread is not None:
             self.shutdown()
             self._serve_thread.join(timeout=5.0)
             self._serve_thread = None
         self.server_close()
+        with self.clients_lock:
+            for conn in list(self.clients):
+                try:
+                    conn.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
         self.sim.stop()
 
     def __enter__(self) -> "TwinServer":

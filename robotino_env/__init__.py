@@ -32,3 +32,13 @@ for _version in ("v0", "v1"):
             max_episode_steps=9600,  # the paper's 80 minutes of 0.5 s epochs
             kwargs={"drive": _version},
         )
+
+# The same task on a real Robotino (or its REST twin, ``python -m robotino_env.twin``): wall-clock
+# epochs over HTTP, so not reproducible from a seed.
+if "RobotinoReal-v1" not in gym.registry:
+    gym.register(
+        id="RobotinoReal-v1",
+        entry_point="robotino_env.real:RobotinoRealEnv",
+        max_episode_steps=9600,
+        nondeterministic=True,
+    )

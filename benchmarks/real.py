@@ -4,7 +4,8 @@
     python -m benchmarks.real --resume runs/robot1
     python -m benchmarks.real --host 127.0.0.1 --port 8080 --currents sim --minutes 20 --out runs/twin
     python -m benchmarks.real --sim --minutes 20 --out runs/box          # RobotinoBox-v1, same files
-    python -m benchmarks.real speed --port 8080                           # the twin's speed targets
+    python -m benchmarks.real speed                                       # the twin's speed targets
+    python -m benchmarks.real summary runs/twin runs/box                  # collision rate per 5 minutes
 
 A run's folder holds ``config.json`` (the arguments, library versions), ``epochs.csv`` (one row
 per epoch, appended and flushed as it happens: epoch, wall time, action, reward, utility, branch,
@@ -207,6 +208,7 @@ def speed(port: int, seconds: float = 5.0) -> dict[str, Any]:
                 times.append(info["epoch_wall_s"])
             wall = time.perf_counter() - t0
             env.close()
+            late = np.array(srv.sim.lateness)
             log = [e for e in srv.sim.log if e["kind"] == "omnidrive"]
             gaps = np.diff([e["time"] for e in log])
             res[f"wall_x{scale:g}"] = {
@@ -214,14 +216,35 @@ def speed(port: int, seconds: float = 5.0) -> dict[str, Any]:
                 "epoch_s_max": float(np.max(times)), "target_epoch_s": 0.5 / scale,
                 "watchdog_stops": srv.sim.watchdog_stops,
                 "max_command_gap_sim_s": float(gaps.max()) if len(gaps) else None,
+                "sample_lateness_wall_s_p50_p99_max": [float(np.percentile(late, 50)), float(np.percentile(late, 99)),
+                                                       float(late.max())] if len(late) else None,
             }  # fmt: skip
         finally:
             srv.close()
     return res
 
 
+def summary(run_dir: str | Path, window_min: float = 5.0) -> dict[str, Any]:
+    """A run's learning curve: collision rate (epochs ending on the bumper) and mean reward per window."""
+    with open(Path(run_dir) / "epochs.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    bumper = np.array([float(r["bumper"]) > 0.5 for r in rows])
+    reward = np.array([float(r["reward"]) for r in rows])
+    w = int(round(window_min * EPOCHS_PER_MIN))
+    n = len(rows) // w
+    return {
+        "run": str(run_dir), "epochs": len(rows), "window_min": window_min,
+        "collision_rate": [float(bumper[i * w:(i + 1) * w].mean()) for i in range(n)],
+        "mean_reward": [float(reward[i * w:(i + 1) * w].mean()) for i in range(n)],
+    }  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["summary"]:
+        for d in argv[1:]:
+            print(json.dumps(summary(d)))
+        return
     if argv[:1] == ["speed"]:
         p = argparse.ArgumentParser(prog="python -m benchmarks.real speed")
         p.add_argument("--port", type=int, default=0)

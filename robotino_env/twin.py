@@ -98,6 +98,7 @@ class TwinSimulation:
         self.lock = threading.RLock()
         self.log: collections.deque = collections.deque(maxlen=_LOG_LEN)
         self.watchdog_stops = 0
+        self.lateness: collections.deque = collections.deque(maxlen=100_000)  # wall clock: s per sample
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.reset(seed=seed)
@@ -218,6 +219,8 @@ class TwinSimulation:
                 try:
                     while self.steps + self.nsub <= due and self.error is None:
                         self._advance_one()
+                        # how long after its 100 ms ended (scaled) this sample was simulated
+                        self.lateness.append(time.monotonic() - self._wall0 - self.steps * self.dt / self.time_scale)
                 except SimulationError:
                     pass  # kept in self.error, reported by every request until /sim/reset
                 wait = (self.steps + self.nsub) * self.dt / self.time_scale + self._wall0 - time.monotonic()

@@ -232,17 +232,26 @@ class TwinSimulation:
             self._thread.join(timeout=2.0)
 
     # ------------------------------------------------------------------ readings
-    def readings(self) -> dict[str, Any]:
-        """What the REST endpoints serve, from the latest sample (a consistent snapshot)."""
+    def reading(self, key: str) -> Any:
+        """What one REST endpoint serves, from the latest sample (read under the lock: consistent)."""
         with self.lock:
             s = self.sample
-            return {
-                "bumper": {"value": bool(s[0] > 0.5)},
-                "distancesensorarray": rest.ir_distance(s[7:16]).tolist(),
-                "analoginputarray": rest.DEFAULT_ACCEL_CALIBRATION.to_volts(s[4:7]).tolist(),
-                "odometry": self.odometry.tolist() + [self.seq],
-                "currents": s[1:4].tolist(),
-            }
+            if key == "bumper":
+                return {"value": bool(s[0] > 0.5)}
+            if key == "distancesensorarray":
+                return rest.ir_distance(s[7:16]).tolist()
+            if key == "analoginputarray":
+                return rest.DEFAULT_ACCEL_CALIBRATION.to_volts(s[4:7]).tolist()
+            if key == "odometry":
+                return self.odometry.tolist() + [self.seq]
+            if key == "currents":
+                return s[1:4].tolist()
+            raise KeyError(key)
+
+    def readings(self) -> dict[str, Any]:
+        """Every endpoint's reading at once (one snapshot)."""
+        with self.lock:
+            return {k: self.reading(k) for k in ("bumper", "distancesensorarray", "analoginputarray", "odometry", "currents")}
 
     def state(self) -> dict[str, Any]:
         with self.lock:
@@ -406,7 +415,7 @@ def _advance(sim: TwinSimulation, body: bytes, sid: str) -> tuple[int, Any]:
 
 
 def _reading(key: str):
-    return lambda sim, body, sid: (200, sim.readings()[key])
+    return lambda sim, body, sid: (200, sim.reading(key))
 
 
 def _controllerinfo(sim: TwinSimulation, body: bytes, sid: str) -> tuple[int, Any]:

@@ -7,6 +7,9 @@ Importing the package registers ``RobotinoBox-v0`` and ``RobotinoBox-v1`` (idemp
 - ``RobotinoBox-v1`` (the default): the real Robotino's drive, set-points ramped over 0.2 s into
   each wheel's velocity servo, a speed-dependent no-load current; figures converged in the timestep.
 - ``RobotinoBox-v0``: the drive of the first release, kept so that published numbers reproduce.
+- ``RobotinoReal-v1``: the same task on a real Robotino over its REST API (``robotino_env.real``), or on
+  its twin, ``python -m robotino_env.twin`` (``robotino_env.twin``); the channels, spaces and utility of
+  all three come from ``robotino_env.robot``.
 """
 
 from __future__ import annotations

@@ -8,6 +8,9 @@ Importing the package registers ``RobotinoBox-v0`` and ``RobotinoBox-v1`` (idemp
   0.3 s into each wheel's proportional velocity servo, a speed-dependent no-load current; constants
   chosen so that the figures converge in the timestep, not identified on a robot.
 - ``RobotinoBox-v0``: the drive of the first release, kept so that published numbers reproduce.
+- ``RobotinoReal-v1``: the same task on a real Robotino over its REST API (``robotino_env.real``), or on
+  its twin, ``python -m robotino_env.twin`` (``robotino_env.twin``); the channels, spaces and utility of
+  all three come from ``robotino_env.robot``.
 """
 
 from __future__ import annotations
@@ -34,3 +37,13 @@ for _version in ("v0", "v1"):
             max_episode_steps=9600,  # the paper's 80 minutes of 0.5 s epochs
             kwargs={"drive": _version},
         )
+
+# The same task on a real Robotino (or its REST twin, ``python -m robotino_env.twin``): wall-clock
+# epochs over HTTP, so not reproducible from a seed.
+if "RobotinoReal-v1" not in gym.registry:
+    gym.register(
+        id="RobotinoReal-v1",
+        entry_point="robotino_env.real:RobotinoRealEnv",
+        max_episode_steps=9600,
+        nondeterministic=True,
+    )

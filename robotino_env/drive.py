@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import mujoco
+import numpy as np
 
 INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -38,6 +39,7 @@ class Drive:
     :param current_per_speed: no-load current per rad/s of wheel speed, in A s/rad.
     :param torque_constant: motor torque constant k_t in N m/A (current = torque / (16 k_t)).
     :param timestep: default physics timestep in s for this drive.
+    :param dead_time: seconds from a new set-point to the start of its ramp (0: none; v0, v1).
     """
 
     name: str
@@ -49,6 +51,7 @@ class Drive:
     current_per_speed: float
     torque_constant: float
     timestep: float
+    dead_time: float = 0.0
 
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
@@ -63,6 +66,19 @@ class Drive:
             if (value <= 0) if positive else (value < 0):
                 kind = "positive" if positive else "non-negative"
                 raise ValueError(f"Drive.{f.name} must be {kind}, got {value!r}")
+
+    def setpoint_shape(self, elapsed: np.ndarray, timestep: float) -> np.ndarray:
+        """Share of a set-point change applied in the physics steps that start ``elapsed`` s after it.
+
+        A step runs with the value at its end, t = elapsed + timestep: 0 until ``dead_time``, then
+        the smoothstep s(x) = 3x^2 - 2x^3 with x = min((t - dead_time) / ramp_time, 1), or 1 at once
+        when ``ramp_time`` is 0. With no dead time this is the env's epoch ramp, step k at t = (k + 1) dt.
+        """
+        t = np.asarray(elapsed, dtype=np.float64) + timestep - self.dead_time
+        if self.ramp_time <= 0.0:
+            return (t > -1e-12).astype(np.float64)
+        x = np.clip(t / self.ramp_time, 0.0, 1.0)
+        return x * x * (3.0 - 2.0 * x)
 
     def with_overrides(self, **overrides: Any) -> "Drive":
         """A copy with the given fields replaced (None values are ignored)."""

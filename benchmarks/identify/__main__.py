@@ -1,0 +1,206 @@
+"""Replay the real Robotino's recordings in the simulation and compare, drive by drive.
+
+    python -m benchmarks.identify                         # v1 (and v0) against every committed recording
+    python -m benchmarks.identify --drive v1 --quick      # the forward runs only (seconds)
+
+For each drive it replays every run of ``assets/data/wheel-slippage/`` (4 surfaces, 24 directions,
+0.1-0.3 m/s) and the two spin files with the recorded set-points and timing (``replay``), and
+writes to ``results/identify/``: ``runs_<drive>.csv`` (per run and motor: steady current and
+velocity, recorded and simulated), ``table.md`` (the issue's steady-state table, recorded against
+each drive), ``errors.md`` (RMS errors per surface and split, step response, spin transients) and
+plots ``<drive>_forward.png`` and ``<drive>_directions.png`` (sim over recorded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.common import library_versions
+from benchmarks.identify import compare, data, replay
+from robotino_env.drive import get_drive
+
+OUT = Path("results/identify")
+
+
+def split_of(rec: data.Recording) -> str:
+    """The fit's split: 'train', 'heldout-direction', 'heldout-speed' or 'heldout-surface'."""
+    return data.split_of(rec)
+
+
+def run_metrics(rec: data.Recording, tr: replay.SimTrace) -> dict:
+    sp = rec.setpoint[0]
+    out = {
+        "name": rec.name, "surface": rec.surface, "speed": rec.speed, "direction": rec.direction_deg,
+        "split": data.split_of(rec),
+        "rec_current": compare.steady(rec.t, rec.current), "sim_current": compare.steady(tr.t, tr.current),
+        "rec_velocity": compare.steady(rec.t, rec.velocity), "sim_velocity": compare.steady(tr.t, tr.velocity),
+        "setpoint": sp, "driven": compare.driven(sp),
+        "rec_tracking": compare.tracking(rec.t, rec.velocity, rec.setpoint),
+        "sim_tracking": compare.tracking(tr.t, tr.velocity, rec.setpoint),
+        "velocity_rms": compare.velocity_rms(rec.velocity, tr.velocity),
+        "rec_t50": compare.response_time(rec.t, rec.velocity, rec.setpoint, 0.5),
+        "sim_t50": compare.response_time(tr.t, tr.velocity, rec.setpoint, 0.5),
+        "rec_body_speed": compare.body_speed(rec.t, rec.pose),
+        "sim_body_speed": compare.body_speed(tr.t, tr.pose),
+    }
+    return out
+
+
+def replay_all(drive, recordings) -> tuple[list[dict], dict]:
+    env = replay.make_env(drive)
+    rows, traces = [], {}
+    for rec in recordings:
+        tr = replay.replay(rec, env=env)
+        rows.append(run_metrics(rec, tr))
+        traces[rec.name] = tr
+    return rows, traces
+
+
+def surface_errors(rows: list[dict]) -> dict:
+    """RMS over runs and motors of the steady current (A) and steady velocity (rad/s) errors, the
+    mean velocity RMS over the whole run, the mean steady tracking of driven motors (recorded, sim)."""
+    cur = np.concatenate([r["sim_current"] - r["rec_current"] for r in rows])
+    vel = np.concatenate([r["sim_velocity"] - r["rec_velocity"] for r in rows])
+    rt = np.concatenate([r["rec_tracking"][r["driven"]] for r in rows])
+    st = np.concatenate([r["sim_tracking"][r["driven"]] for r in rows])
+    return {
+        "n": len(rows),
+        "current_rms": float(np.sqrt(np.mean(cur ** 2))),
+        "velocity_rms": float(np.sqrt(np.mean(vel ** 2))),
+        "series_velocity_rms": float(np.mean([r["velocity_rms"] for r in rows])),
+        "rec_tracking": float(np.mean(rt)), "sim_tracking": float(np.mean(st)),
+    }
+
+
+def _pick(rows, surface, speed, direction):
+    for r in rows:
+        if r["surface"] == surface and abs(r["speed"] - speed) < 1e-6 and r["direction"] == direction:
+            return r
+    raise KeyError((surface, speed, direction))
+
+
+def issue_table(rows_by_drive: dict[str, list[dict]]) -> list[tuple[str, str, list[str]]]:
+    """The issue's steady-state table: (row, recorded, [each drive's])."""
+    def fwd(rows, s, v=0.1):
+        r = _pick(rows, s, v, 0)
+        return r["rec_current"][[0, 2]], r["sim_current"][[0, 2]]
+
+    def rng(a):
+        a = np.asarray(a)
+        return f"{a.min():.2f}" if a.max() - a.min() < 0.005 else f"{a.min():.2f}-{a.max():.2f}"
+
+    first = next(iter(rows_by_drive.values()))
+    table = []
+    for label, surfaces in (("table", ["table"]), ("brown", ["brown"]), ("gray / green", ["gray", "green"])):
+        rec = np.concatenate([fwd(first, s)[0] for s in surfaces])
+        sims = [rng(np.concatenate([fwd(rows, s)[1] for s in surfaces])) + " A" for rows in rows_by_drive.values()]
+        table.append((f"forward 0.1 m/s, {label}", rng(rec) + " A", sims))
+    rec = [fwd(first, "gray", v)[0].mean() for v in (0.1, 0.2, 0.3)]
+    sims = [" / ".join(f"{fwd(rows, 'gray', v)[1].mean():.2f}" for v in (0.1, 0.2, 0.3)) + " A" for rows in rows_by_drive.values()]
+    table.append(("forward on gray at 0.1 / 0.2 / 0.3 m/s", " / ".join(f"{x:.2f}" for x in rec) + " A", sims))
+    idle = lambda rows, k: [_pick(rows, s, 0.1, 0)[k][1] for s in data.SURFACES]  # noqa: E731
+    table.append(("idle motor (M2), forward 0.1 m/s, 4 surfaces", rng(idle(first, "rec_current")) + " A",
+                  [rng(idle(rows, "sim_current")) + " A" for rows in rows_by_drive.values()]))
+    side = lambda r, k: f"{r[k][1]:.2f} against {rng(r[k][[0, 2]])} A"  # noqa: E731
+    table.append(("sideways 0.1 m/s, gray: M2 against M1/M3", side(_pick(first, "gray", 0.1, 90), "rec_current"),
+                  [side(_pick(rows, "gray", 0.1, 90), "sim_current") for rows in rows_by_drive.values()]))
+    trk = lambda rows, k: ", ".join(  # noqa: E731
+        f"{100 * np.nanmean(_pick(rows, s, 0.1, 0)[k]):.0f} % ({s})" for s in ("gray", "brown", "table"))
+    table.append(("motor speed over its set-point, forward 0.1 m/s", trk(first, "rec_tracking"),
+                  [trk(rows, "sim_tracking") for rows in rows_by_drive.values()]))
+    return table
+
+
+def write_outputs(out: Path, rows_by_drive: dict, traces_by_drive: dict, spins: dict, plots: bool) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    drives = list(rows_by_drive)
+    for d, rows in rows_by_drive.items():
+        with open(out / f"runs_{d}.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["name", "surface", "speed", "direction", "split", "motor", "setpoint", "rec_current",
+                        "sim_current", "rec_velocity", "sim_velocity"])
+            for r in rows:
+                for m in range(3):
+                    w.writerow([r["name"], r["surface"], r["speed"], r["direction"], r["split"], m + 1,
+                                f"{r['setpoint'][m]:.4g}", f"{r['rec_current'][m]:.4f}", f"{r['sim_current'][m]:.4f}",
+                                f"{r['rec_velocity'][m]:.3f}", f"{r['sim_velocity'][m]:.3f}"])
+    lines = ["# The issue's steady-state table (steady: mean over t >= 1.5 s; driven motors)", "",
+             "| run (driven motors) | recorded | " + " | ".join(f"{d} (replayed)" for d in drives) + " |",
+             "|---|---|" + "---|" * len(drives)]
+    for label, rec, sims in issue_table(rows_by_drive):
+        lines.append(f"| {label} | {rec} | " + " | ".join(sims) + " |")
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+
+    e = ["# Errors, sim minus recorded", "",
+         "Steady current and velocity: RMS over runs and the three motors of the steady means (t >= 1.5 s);",
+         "series: mean over runs of the whole run's RMS motor-velocity error; tracking: mean steady",
+         "velocity over set-point of the driven motors; t50: time for every driven motor to reach half",
+         "its set-point from the command (median over runs); body: steady camera / sim speed over set.", ""]
+    summary = {}
+    for d, rows in rows_by_drive.items():
+        e += [f"## {d}", "", "| surface | split | runs | current RMS (A) | velocity RMS (rad/s) | series velocity RMS (rad/s) "
+              "| tracking rec / sim | t50 rec / sim (s) | body speed rec / sim (share of set) |", "|---|---|---|---|---|---|---|---|---|"]
+        summary[d] = {}
+        for s in data.SURFACES:
+            for split in ("all", "train", "heldout"):
+                sel = [r for r in rows if r["surface"] == s and (split == "all" or r["split"].startswith(split))]
+                if not sel:
+                    continue
+                m = surface_errors(sel)
+                summary[d][f"{s}/{split}"] = m
+                t50 = (np.nanmedian([r["rec_t50"] for r in sel]), np.nanmedian([r["sim_t50"] for r in sel]))
+                body = (np.nanmean([r["rec_body_speed"] / r["speed"] for r in sel]),
+                        np.nanmean([r["sim_body_speed"] / r["speed"] for r in sel]))
+                e.append(f"| {s} | {split} | {m['n']} | {m['current_rms']:.3f} | {m['velocity_rms']:.2f} | "
+                         f"{m['series_velocity_rms']:.2f} | {100 * m['rec_tracking']:.1f} / {100 * m['sim_tracking']:.1f} % | "
+                         f"{t50[0]:.3f} / {t50[1]:.3f} | {body[0]:.2f} / {body[1]:.2f} |")
+        e.append("")
+        e += ["Spin transients (all motors at one set speed; delay to half the change, peak mean current in 0.6 s):", "",
+              "| file | change (rad/s) | delay rec / sim (s) | peak current rec / sim (A) |", "|---|---|---|---|"]
+        for name, (rec_tr, sim_tr) in spins[d].items():
+            for a, b in zip(rec_tr, sim_tr):
+                e.append(f"| {name} | {a['from']:.0f} -> {a['to']:.0f} | {a['delay_half']:.3f} / {b['delay_half']:.3f} | "
+                         f"{a['peak_current']:.2f} / {b['peak_current']:.2f} |")
+        e.append("")
+    (out / "errors.md").write_text("\n".join(e) + "\n")
+    (out / "summary.json").write_text(json.dumps({"errors": summary, "versions": library_versions()}, indent=1))
+    if plots:
+        from benchmarks.identify import plots as p
+        for d in drives:
+            p.plot_forward(out / f"{d}_forward.png", d, traces_by_drive[d])
+            p.plot_directions(out / f"{d}_directions.png", d, rows_by_drive[d])
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--drive", nargs="+", default=["v1", "v0"], help="drive presets to replay")
+    parser.add_argument("--quick", action="store_true", help="the forward runs and one spin file only")
+    parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument("--out", type=Path, default=OUT)
+    args = parser.parse_args(argv)
+    recordings = [r for s in data.SURFACES for r in data.load_surface(s)
+                  if not args.quick or r.direction_deg in (0, 90)]
+    spin_names = data.SPIN_FILES[:1] if args.quick else data.SPIN_FILES
+    rows_by_drive, traces_by_drive, spins = {}, {}, {}
+    for d in args.drive:
+        drive = get_drive(d)
+        rows_by_drive[d], traces_by_drive[d] = replay_all(drive, recordings)
+        spins[d] = {}
+        env = replay.make_env(drive)
+        for name in spin_names:
+            rec = data.load_spin(name)
+            tr = replay.replay(rec, env=env)
+            spins[d][name] = (compare.spin_transients(rec.t, rec.velocity, rec.current, rec.setpoint),
+                              compare.spin_transients(tr.t, tr.velocity, tr.current, rec.setpoint))
+    write_outputs(args.out, rows_by_drive, traces_by_drive, spins, plots=not args.no_plots)
+    print((args.out / "table.md").read_text())
+    print((args.out / "errors.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+"""benchmarks.identify: the committed recordings, their replay in the sim, and the fit (issue #26)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks.identify import compare, data, replay
+from robotino_env import RobotinoBoxEnv
+from robotino_env.drive import DRIVE_V1
+from robotino_env.robotino_box import GEAR, wheel_speeds
+
+
+def test_subset_is_complete_and_in_the_sims_convention():
+    counts = {s: len(data.load_surface(s)) for s in data.SURFACES}
+    assert counts == {"gray": 72, "green": 72, "brown": 24, "table": 24}
+    for s in data.SURFACES:
+        runs = data.load_surface(s)
+        assert sorted({r.direction_deg for r in runs}) == list(range(0, 360, 15))
+        for r in runs:
+            assert np.all(np.diff(r.t) > 0) and r.t[0] == 0.0
+            assert np.all(r.current >= 0)
+    # the recording's motor set speeds are the sim's wheel set-points times the 16:1 gear, same signs
+    fwd = data.find("gray", 0.1, 0)
+    np.testing.assert_allclose(fwd.setpoint[0], GEAR * wheel_speeds((0.1, 0.0)), atol=1e-3)
+    side = data.find("table", 0.1, 90)
+    np.testing.assert_allclose(side.setpoint[0], GEAR * wheel_speeds((0.0, 0.1)), atol=1e-3)
+    # camera pixels to metres: 1.84 mm per pixel; a forward run at 0.1 m/s covers 0.3-1.6 m in its ~18 s
+    travel = np.hypot(*(fwd.pose[-1, :2] - fwd.pose[0, :2]))
+    assert 0.3 < travel < 1.6
+
+
+def test_recorded_steady_state_is_the_issues_reading():
+    """The recorded column of issue #26's table (steady = mean over t >= 1.5 s)."""
+    cur = {s: compare.steady(r.t, r.current) for s in data.SURFACES for r in [data.find(s, 0.1, 0)]}
+    assert cur["table"][[0, 2]] == pytest.approx([0.31, 0.31], abs=0.01)
+    assert cur["brown"][[0, 2]] == pytest.approx([0.64, 0.61], abs=0.01)
+    assert cur["gray"][[0, 2]] == pytest.approx([1.12, 1.10], abs=0.01)
+    assert cur["green"][[0, 2]] == pytest.approx([0.98, 1.01], abs=0.01)
+    for s in data.SURFACES:
+        assert 0.005 < cur[s][1] < 0.021  # the idle motor
+    trk = {s: np.nanmean(compare.tracking(r.t, r.velocity, r.setpoint))
+           for s in ("gray", "brown", "table") for r in [data.find(s, 0.1, 0)]}
+    assert trk == pytest.approx({"gray": 0.76, "brown": 0.86, "table": 0.91}, abs=0.01)
+    side = data.find("gray", 0.1, 90)
+    assert compare.steady(side.t, side.current) == pytest.approx([0.57, 1.06, 0.60], abs=0.01)
+
+
+def test_setpoint_shape_by_hand():
+    d = DRIVE_V1.with_overrides(dead_time=0.1)
+    # a step runs with the value at its end: t = elapsed + 5 ms - 0.1 s
+    w = d.setpoint_shape(np.array([0.0, 0.09, 0.095, 0.145, 0.245, 0.395, 1.0]), 0.005)
+    x = np.array([0.0, 0.0, 0.0, 0.05, 0.15, 0.3, 0.3]) / 0.3
+    np.testing.assert_allclose(w, 3 * x**2 - 2 * x**3, atol=1e-12)
+    assert w[3] == pytest.approx(3 / 36 - 2 / 216)  # x = 1/6 by hand
+    step = DRIVE_V1.with_overrides(ramp_time=0.0, dead_time=0.02).setpoint_shape(np.arange(6) * 0.005, 0.005)
+    np.testing.assert_array_equal(step, [0, 0, 0, 1, 1, 1])
+
+
+def test_replay_is_the_env_for_an_epoch():
+    """A constant forward set-point replayed for 0.5 s ends in the state of the env's own epoch."""
+    env = replay.make_env("v1")
+    t = np.arange(0, 0.5, 0.03)
+    sp = np.tile(GEAR * wheel_speeds((env.speed, 0.0)), (len(t), 1))
+    rec = data.Recording("synthetic", "none", env.speed, 0, t, sp, np.zeros_like(sp), np.zeros_like(sp),
+                         np.zeros((len(t), 3)))
+    twin = RobotinoBoxEnv(arena_size=replay.FREE_FLOOR, sensor_noise=False, drive="v1")
+    twin.reset(options={"pose": (0.0, 0.0, 0.0)})
+    twin.record_physics_states()
+    twin.step(0)
+    states = twin.physics_states  # after each physics step: time, qpos, ...
+    tr = replay.replay(rec, env=env)
+    k = int(round(t[-1] / 0.005)) - 1  # the last sample is the state after the step that ends at t[-1]
+    np.testing.assert_allclose(tr.pose[-1, :2], states[k, 1:3], rtol=0, atol=1e-12)
+    assert states[k, 1] > 0.02  # it moved
+
+
+def test_v1_column_of_the_issue_table():
+    """v1 replayed: current proportional to speed (0.20 / 0.38 / 0.56 A forward), 98 % tracking."""
+    env = replay.make_env("v1")
+    cur = []
+    for v in (0.1, 0.2, 0.3):
+        rec = data.find("gray", v, 0)
+        tr = replay.replay(rec, env=env)
+        cur.append(compare.steady(tr.t, tr.current)[[0, 2]].mean())
+        assert np.nanmean(compare.tracking(tr.t, tr.velocity, rec.setpoint)) == pytest.approx(0.984, abs=0.003)
+    assert cur == pytest.approx([0.201, 0.382, 0.563], abs=0.003)
+
+
+def test_cli_quick_writes_the_tables(tmp_path):
+    from benchmarks.identify.__main__ import main
+
+    main(["--drive", "v1", "--quick", "--no-plots", "--out", str(tmp_path)])
+    table = (tmp_path / "table.md").read_text()
+    assert "| forward 0.1 m/s, table | 0.31 A | 0.20 A |" in table
+    assert "1.06 against 0.57-0.60 A" in table
+    errors = (tmp_path / "errors.md").read_text()
+    assert "| gray | all | 6 |" in errors and "0 -> 25" in errors
+
+
+def test_rebuild_selects_rows_and_columns_without_changing_values(tmp_path):
+    import gzip
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("rebuild", data.DATA_DIR / "rebuild.py")
+    rebuild = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rebuild)
+    head = ("Time;...\nms;...\nt;xsetspeed;ysetspeed;setvel;m1setvel;m2setvel;m3setvel;m1pos;m2pos;m3pos;m1vel;m2vel;m3vel;"
+            "m1cur;m2cur;m3cur;xcur;ycur;rotcur;xpos;ypos;ang;dx;dy;dang;\n")
+    row = "{t};{x};{y};0;-34.641;0;34.641;1;2;3;-25.4;0;25.4;1.05;0.02;0.97;9;9;9;833.8;952.8;359;0;0;0;\n"
+    for s in rebuild.SURFACES:
+        folder = tmp_path / rebuild.RUN_DIR.format(surface=s)
+        folder.mkdir(parents=True)
+        (folder / "exp00.csv").write_text(head + row.format(t=0.0061, x=0.1, y=0) + row.format(t=28.1, x=0.1, y=0))
+        (folder / "exp01.csv").write_text(head + row.format(t=0.01, x=0.0996195, y=0.00871557))  # 5 deg: left out
+        (folder / "exp03.csv").write_text(head + row.format(t=0.01, x=0.0965926, y=0.0258819))  # 15 deg: kept
+    spin = tmp_path / rebuild.SPIN_DIR
+    spin.mkdir(parents=True)
+    for name in rebuild.SPIN_FILES:
+        (spin / f"{name}.csv").write_text("Time;...\nms;...\nt;m1setvel\n0.0003;25;\n4005.85;0;\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    rebuild.rebuild(tmp_path, None, out)
+    lines = gzip.open(out / "runs_gray.csv.gz", "rt").read().splitlines()
+    assert lines[0] == "exp;" + ";".join(rebuild.KEEP)
+    assert [ln.split(";")[0] for ln in lines[1:]] == ["00", "00", "03"]
+    assert lines[1] == "00;0.0061;0.1;0;-34.641;0;34.641;1;2;3;-25.4;0;25.4;1.05;0.02;0.97;833.8;952.8;359"
+    assert gzip.open(out / f"spin_{rebuild.SPIN_FILES[0]}.csv.gz", "rt").read() == "t;m1setvel\n0.0003;25\n4005.85;0\n"

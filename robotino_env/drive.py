@@ -40,6 +40,12 @@ class Drive:
     :param torque_constant: motor torque constant k_t in N m/A (current = torque / (16 k_t)).
     :param timestep: default physics timestep in s for this drive.
     :param dead_time: seconds from a new set-point to the start of its ramp (0: none; v0, v1).
+    :param wheel_friction: dry friction of each omniwheel's ball joint in N m (MuJoCo
+        ``frictionloss`` on its three dofs): the floor's rolling resistance, felt by the motor about
+        the axle and, about the roller direction, as a drag on the body; 0: none (v0, v1).
+    :param rotor_inertia: the motor's rotor inertia in kg m^2 at the shaft; > 0 sets each wheel's
+        armature to ``rotor_inertia * 16**2`` (reflected through the gear) on its ball joint's three
+        dofs; 0 keeps the model XML's armature (v0, v1).
     """
 
     name: str
@@ -52,6 +58,8 @@ class Drive:
     torque_constant: float
     timestep: float
     dead_time: float = 0.0
+    wheel_friction: float = 0.0
+    rotor_inertia: float = 0.0
 
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:

@@ -448,6 +448,14 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         model.actuator_gainprm[:, 0] = drive.servo_gain  # velocity servo: force = kv (ctrl - velocity)
         model.actuator_biasprm[:, 2] = -drive.servo_gain
         model.actuator_forcerange[:] = (-drive.torque_limit, drive.torque_limit)
+        if drive.wheel_friction > 0.0:  # the floor's rolling resistance (v2); v0/v1 keep the XML's wheels
+            for i in (1, 2, 3):
+                adr = int(model.joint(f"wheel{i}").dofadr[0])
+                model.dof_frictionloss[adr : adr + 3] = drive.wheel_friction
+        if drive.rotor_inertia > 0.0:  # the motor's rotor, reflected through the gear (v2)
+            for i in (1, 2, 3):
+                adr = int(model.joint(f"wheel{i}").dofadr[0])
+                model.dof_armature[adr : adr + 3] = drive.rotor_inertia * GEAR**2
         model.actuator_forcelimited[:] = 1
 
     def _ramp_profile(self) -> np.ndarray | None:
@@ -459,6 +467,9 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         zero, and the current increments and acceleration changes converge in the timestep (the
         model README has the measurement).
         """
+        if self.drive.dead_time > 0.0:  # v2: the set-point waits, then ramps (Drive.setpoint_shape)
+            elapsed = np.arange(self.frame_skip, dtype=np.float64) * self.model.opt.timestep
+            return self.drive.setpoint_shape(elapsed, self.model.opt.timestep)[:, None]
         if self.drive.ramp_time <= 0.0:
             return None
         k = np.arange(1, self.frame_skip + 1, dtype=np.float64)[:, None]

@@ -7,7 +7,7 @@ import pytest
 
 from benchmarks.identify import compare, data, replay
 from robotino_env import RobotinoBoxEnv
-from robotino_env.drive import DRIVE_V1
+from robotino_env.drive import DRIVE_V1, Drive
 from robotino_env.robotino_box import GEAR, wheel_speeds
 
 
@@ -57,14 +57,20 @@ def test_setpoint_shape_by_hand():
     np.testing.assert_array_equal(step, [0, 0, 0, 1, 1, 1])
 
 
-def test_replay_is_the_env_for_an_epoch():
+V2_LIKE = Drive("test", "implicitfast", ramp_time=0.05, servo_gain=1.6, torque_limit=1.2, current_offset=0.01,
+                current_per_speed=0.0, torque_constant=0.0514, timestep=0.005, dead_time=0.1, wheel_friction=0.3,
+                rotor_inertia=1.04e-5)
+
+
+@pytest.mark.parametrize("drive", ["v1", V2_LIKE], ids=["v1", "v2-like"])
+def test_replay_is_the_env_for_an_epoch(drive):
     """A constant forward set-point replayed for 0.5 s ends in the state of the env's own epoch."""
-    env = replay.make_env("v1")
+    env = replay.make_env(drive)
     t = np.arange(0, 0.5, 0.03)
     sp = np.tile(GEAR * wheel_speeds((env.speed, 0.0)), (len(t), 1))
     rec = data.Recording("synthetic", "none", env.speed, 0, t, sp, np.zeros_like(sp), np.zeros_like(sp),
                          np.zeros((len(t), 3)))
-    twin = RobotinoBoxEnv(arena_size=replay.FREE_FLOOR, sensor_noise=False, drive="v1")
+    twin = RobotinoBoxEnv(arena_size=replay.FREE_FLOOR, sensor_noise=False, drive=drive)
     twin.reset(options={"pose": (0.0, 0.0, 0.0)})
     twin.record_physics_states()
     twin.step(0)
@@ -73,6 +79,9 @@ def test_replay_is_the_env_for_an_epoch():
     k = int(round(t[-1] / 0.005)) - 1  # the last sample is the state after the step that ends at t[-1]
     np.testing.assert_allclose(tr.pose[-1, :2], states[k, 1:3], rtol=0, atol=1e-12)
     assert states[k, 1] > 0.02  # it moved
+    if drive is V2_LIKE:  # the dead time: nothing moves in the first 0.1 s of the epoch, then it does
+        x = states[:, 1]
+        assert abs(x[18]) < 1e-4 and x[30] > x[18] + 1e-3
 
 
 def test_v1_column_of_the_issue_table():
@@ -126,3 +135,14 @@ def test_rebuild_selects_rows_and_columns_without_changing_values(tmp_path):
     assert [ln.split(";")[0] for ln in lines[1:]] == ["00", "00", "03"]
     assert lines[1] == "00;0.0061;0.1;0;-34.641;0;34.641;1;2;3;-25.4;0;25.4;1.05;0.02;0.97;833.8;952.8;359"
     assert gzip.open(out / f"spin_{rebuild.SPIN_FILES[0]}.csv.gz", "rt").read() == "t;m1setvel\n0.0003;25\n4005.85;0\n"
+
+
+def test_v2_fields_leave_the_model_alone_at_zero_and_set_it_otherwise():
+    v1 = RobotinoBoxEnv(drive="v1")
+    env = RobotinoBoxEnv(drive=V2_LIKE)
+    for i in (1, 2, 3):
+        adr = int(env.model.joint(f"wheel{i}").dofadr[0])
+        np.testing.assert_array_equal(env.model.dof_frictionloss[adr : adr + 3], 0.3)
+        np.testing.assert_allclose(env.model.dof_armature[adr : adr + 3], 1.04e-5 * 256)
+        np.testing.assert_array_equal(v1.model.dof_frictionloss[adr : adr + 3], 0.0)
+        np.testing.assert_array_equal(v1.model.dof_armature[adr : adr + 3], 1e-4)  # the XML's

@@ -146,3 +146,34 @@ def test_v2_fields_leave_the_model_alone_at_zero_and_set_it_otherwise():
         np.testing.assert_allclose(env.model.dof_armature[adr : adr + 3], 1.04e-5 * 256)
         np.testing.assert_array_equal(v1.model.dof_frictionloss[adr : adr + 3], 0.0)
         np.testing.assert_array_equal(v1.model.dof_armature[adr : adr + 3], 1e-4)  # the XML's
+
+
+def test_fit_recovers_known_constants_from_synthetic_recordings():
+    """Recordings made by the sim itself (two floors, known constants) are fit back from a wrong start."""
+    from dataclasses import replace
+
+    from benchmarks.identify import fit
+
+    true = fit.Params(servo_gain=1.3, current_offset=0.015, current_per_speed=0.004, dead_time=0.08,
+                      ramp_time=0.05, friction={"a": 0.3, "b": 0.1})
+    recs = []
+    for s in ("a", "b"):
+        env = replay.make_env(true.drive(s))
+        for speed, d in ((0.1, 0), (0.1, 90), (0.3, 45)):
+            base = data.find("gray", speed, d)  # its set-points and timing
+            m = base.t <= 2.0
+            r = replace(base, name=f"{s}/{speed}/{d}", surface=s, t=base.t[m], setpoint=base.setpoint[m],
+                        velocity=base.velocity[m], current=base.current[m], pose=base.pose[m])
+            tr = replay.replay(r, env=env)
+            recs.append(replace(r, velocity=tr.velocity, current=tr.current, pose=tr.pose))
+    start = fit.Params(servo_gain=0.7, current_offset=0.05, current_per_speed=0.001, dead_time=0.1,
+                       ramp_time=0.0, friction={"a": 0.15, "b": 0.2})
+    got, _ = fit.fit(recs, start, duration=2.0, dead_times=[0.07, 0.08, 0.09], ramp_times=[0.0, 0.05], log=lambda s: None)
+    assert (got.dead_time, got.ramp_time) == (0.08, 0.05)
+    assert got.servo_gain == pytest.approx(1.3, rel=0.01)
+    assert got.current_offset == pytest.approx(0.015, rel=0.02)
+    assert got.current_per_speed == pytest.approx(0.004, rel=0.05)
+    assert got.friction["a"] == pytest.approx(0.3, rel=0.01) and got.friction["b"] == pytest.approx(0.1, rel=0.01)
+    # one surface alone, the rest held
+    alone, _ = fit.fit_surface(replace(true, friction={"a": 0.3, "b": 0.5}), "b", recs, duration=2.0)
+    assert alone.friction["b"] == pytest.approx(0.1, rel=0.01) and alone.friction["a"] == 0.3

@@ -51,11 +51,28 @@ def run_metrics(rec: data.Recording, tr: replay.SimTrace) -> dict:
     return out
 
 
-def replay_all(drive, recordings) -> tuple[list[dict], dict]:
-    env = replay.make_env(drive)
-    rows, traces = [], {}
+def drive_for(spec: str, fit_path: Path):
+    """A function surface -> Drive: a preset's name ("v0", "v1") for every surface, or "fit", the
+    fitted constants of ``fit_path`` with each surface's friction (the spins' unknown floor: table's)."""
+    if spec != "fit":
+        drive = get_drive(spec)
+        return lambda surface: drive
+    from benchmarks.identify import fit
+
+    params = fit.params_from_json(json.loads(fit_path.read_text())["params"])
+    return lambda surface: params.drive(surface if surface in params.friction else SPIN_SURFACE)
+
+
+#: The spins' floor is not named in the dataset; the fitted drive replays them with this surface's friction.
+SPIN_SURFACE = "table"
+
+
+def replay_all(drive_of, recordings) -> tuple[list[dict], dict]:
+    rows, traces, envs = [], {}, {}
     for rec in recordings:
-        tr = replay.replay(rec, env=env)
+        if rec.surface not in envs:
+            envs[rec.surface] = replay.make_env(drive_of(rec.surface))
+        tr = replay.replay(rec, env=envs[rec.surface])
         rows.append(run_metrics(rec, tr))
         traces[rec.name] = tr
     return rows, traces
@@ -178,7 +195,9 @@ def write_outputs(out: Path, rows_by_drive: dict, traces_by_drive: dict, spins: 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--drive", nargs="+", default=["v1", "v0"], help="drive presets to replay")
+    parser.add_argument("--drive", nargs="+", default=["v1", "v0"],
+                        help='drive presets to replay; "fit": the constants of --fit')
+    parser.add_argument("--fit", type=Path, default=OUT / "fit.json", help="benchmarks.identify.fit's output")
     parser.add_argument("--quick", action="store_true", help="the forward runs and one spin file only")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument("--out", type=Path, default=OUT)
@@ -188,10 +207,10 @@ def main(argv: list[str] | None = None) -> None:
     spin_names = data.SPIN_FILES[:1] if args.quick else data.SPIN_FILES
     rows_by_drive, traces_by_drive, spins = {}, {}, {}
     for d in args.drive:
-        drive = get_drive(d)
-        rows_by_drive[d], traces_by_drive[d] = replay_all(drive, recordings)
+        drive_of = drive_for(d, args.fit)
+        rows_by_drive[d], traces_by_drive[d] = replay_all(drive_of, recordings)
         spins[d] = {}
-        env = replay.make_env(drive)
+        env = replay.make_env(drive_of("unknown"))
         for name in spin_names:
             rec = data.load_spin(name)
             tr = replay.replay(rec, env=env)

@@ -25,6 +25,11 @@ INTEGRATORS = {
 }
 
 
+#: Wheel speed (rad/s) over which the axle friction's current sets in (tanh), so that a motor held
+#: still draws I0 only.
+AXLE_SPEED = 0.1
+
+
 @dataclass(frozen=True)
 class Drive:
     """One drive model: how set-points become wheel torques, and torques motor currents.
@@ -46,6 +51,10 @@ class Drive:
     :param rotor_inertia: the motor's rotor inertia in kg m^2 at the shaft; > 0 sets each wheel's
         armature to ``rotor_inertia * 16**2`` (reflected through the gear) on its ball joint's three
         dofs; 0 keeps the model XML's armature (v0, v1).
+    :param axle_friction: the motor's and gear's own dry friction about the axle in N m at the wheel,
+        lumped into the drive rather than the physics: a turning motor draws
+        ``axle_friction / (16 k_t)`` more (``no_load_current``) and its servo falls short of the
+        set-point by ``axle_friction / servo_gain`` (``servo_setpoint``); 0: none (v0, v1).
     """
 
     name: str
@@ -60,6 +69,7 @@ class Drive:
     dead_time: float = 0.0
     wheel_friction: float = 0.0
     rotor_inertia: float = 0.0
+    axle_friction: float = 0.0
 
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
@@ -87,6 +97,23 @@ class Drive:
             return (t > -1e-12).astype(np.float64)
         x = np.clip(t / self.ramp_time, 0.0, 1.0)
         return x * x * (3.0 - 2.0 * x)
+
+    def servo_setpoint(self, control: np.ndarray) -> np.ndarray:
+        """The wheel set-points the servo reaches without load: each shortened by axle_friction / kv
+        towards 0 (never past it)."""
+        if self.axle_friction <= 0.0:
+            return control
+        short = self.axle_friction / self.servo_gain
+        return np.sign(control) * np.maximum(np.abs(control) - short, 0.0)
+
+    def no_load_current(self, wheel_speed: np.ndarray) -> np.ndarray:
+        """The current without wheel torque, in A: I0 + c |omega| and, for a turning motor, the axle
+        friction's share, axle_friction / (16 k_t) * tanh(|omega| / 0.1 rad/s)."""
+        speed = np.abs(wheel_speed)
+        current = self.current_offset + self.current_per_speed * speed
+        if self.axle_friction > 0.0:
+            current = current + self.axle_friction / (16.0 * self.torque_constant) * np.tanh(speed / AXLE_SPEED)
+        return current
 
     def with_overrides(self, **overrides: Any) -> "Drive":
         """A copy with the given fields replaced (None values are ignored)."""

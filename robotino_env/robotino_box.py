@@ -547,6 +547,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         else:  # the set-points move from the last epoch's to the new ones along the ramp (acceleration factor)
             np.multiply(self._ramp, target - self._setpoint, out=self._control[0])
             self._control[0] += self._setpoint
+        if self.drive.axle_friction > 0.0:  # v2: the servo falls short by the axle friction over kv
+            self._control[0] = self.drive.servo_setpoint(self._control[0])
         self._setpoint[:] = target
         samples = self._simulate(self.frame_skip)
         obs = self._epoch_observation(samples)
@@ -591,7 +593,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         samples[0] = samples[-1]
         new = samples[1 : n + 1]
         np.mean(raw[:, :16].reshape(n, self.n_substeps, 16), axis=1, out=new)
-        if self.drive.current_per_speed > 0.0:  # no-load current from the mean |wheel speed|
+        if self.drive.axle_friction > 0.0:  # v2: a turning motor's axle friction draws current too
+            speed = np.abs(raw[:, 16:19]).reshape(n, self.n_substeps, 3).mean(axis=1)
+            offset = self.drive.no_load_current(speed)
+        elif self.drive.current_per_speed > 0.0:  # no-load current from the mean |wheel speed|
             speed = np.abs(raw[:, 16:19]).reshape(n, self.n_substeps, 3).mean(axis=1)
             offset = self.current_offset + self.drive.current_per_speed * speed
         else:

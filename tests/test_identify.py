@@ -59,7 +59,7 @@ def test_setpoint_shape_by_hand():
 
 V2_LIKE = Drive("test", "implicitfast", ramp_time=0.05, servo_gain=1.6, torque_limit=1.2, current_offset=0.01,
                 current_per_speed=0.0, torque_constant=0.0514, timestep=0.005, dead_time=0.1, wheel_friction=0.3,
-                rotor_inertia=1.04e-5)
+                rotor_inertia=1.04e-5, axle_friction=0.1)
 
 
 @pytest.mark.parametrize("drive", ["v1", V2_LIKE], ids=["v1", "v2-like"])
@@ -137,6 +137,16 @@ def test_rebuild_selects_rows_and_columns_without_changing_values(tmp_path):
     assert gzip.open(out / f"spin_{rebuild.SPIN_FILES[0]}.csv.gz", "rt").read() == "t;m1setvel\n0.0003;25\n4005.85;0\n"
 
 
+def test_axle_friction_by_hand():
+    d = DRIVE_V1.with_overrides(axle_friction=0.08, servo_gain=1.6, torque_constant=0.05, current_per_speed=0.0)
+    # shortfall 0.08 / 1.6 = 0.05 rad/s towards 0, never past it
+    np.testing.assert_allclose(d.servo_setpoint(np.array([2.0, -2.0, 0.03, 0.0])), [1.95, -1.95, 0.0, 0.0])
+    # 0.08 / (16 * 0.05) = 0.1 A on top of I0 = 0.02 A for a turning motor, tanh(|w| / 0.1)
+    np.testing.assert_allclose(d.no_load_current(np.array([0.0, 5.0, -0.1])),
+                               [0.02, 0.02 + 0.1 * np.tanh(50.0), 0.02 + 0.1 * np.tanh(1.0)])
+    assert DRIVE_V1.servo_setpoint(np.array([0.01])) == 0.01  # v1: untouched
+
+
 def test_v2_fields_leave_the_model_alone_at_zero_and_set_it_otherwise():
     v1 = RobotinoBoxEnv(drive="v1")
     env = RobotinoBoxEnv(drive=V2_LIKE)
@@ -155,7 +165,7 @@ def test_fit_recovers_known_constants_from_synthetic_recordings():
     from benchmarks.identify import fit
 
     true = fit.Params(servo_gain=1.3, current_offset=0.015, current_per_speed=0.004, dead_time=0.08,
-                      ramp_time=0.05, friction={"a": 0.3, "b": 0.1})
+                      ramp_time=0.05, friction={"a": 0.3, "b": 0.1}, axle_friction=0.05)
     recs = []
     for s in ("a", "b"):
         env = replay.make_env(true.drive(s))
@@ -167,13 +177,29 @@ def test_fit_recovers_known_constants_from_synthetic_recordings():
             tr = replay.replay(r, env=env)
             recs.append(replace(r, velocity=tr.velocity, current=tr.current, pose=tr.pose))
     start = fit.Params(servo_gain=0.7, current_offset=0.05, current_per_speed=0.001, dead_time=0.1,
-                       ramp_time=0.0, friction={"a": 0.15, "b": 0.2})
+                       ramp_time=0.0, friction={"a": 0.15, "b": 0.2}, axle_friction=0.1)
     got, _ = fit.fit(recs, start, duration=2.0, dead_times=[0.07, 0.08, 0.09], ramp_times=[0.0, 0.05], log=lambda s: None)
     assert (got.dead_time, got.ramp_time) == (0.08, 0.05)
     assert got.servo_gain == pytest.approx(1.3, rel=0.01)
     assert got.current_offset == pytest.approx(0.015, rel=0.02)
     assert got.current_per_speed == pytest.approx(0.004, rel=0.05)
     assert got.friction["a"] == pytest.approx(0.3, rel=0.01) and got.friction["b"] == pytest.approx(0.1, rel=0.01)
+    assert got.axle_friction == pytest.approx(0.05, rel=0.02)
     # one surface alone, the rest held
     alone, _ = fit.fit_surface(replace(true, friction={"a": 0.3, "b": 0.5}), "b", recs, duration=2.0)
     assert alone.friction["b"] == pytest.approx(0.1, rel=0.01) and alone.friction["a"] == 0.3
+
+
+def test_env_current_is_the_replays_for_a_v2_like_drive():
+    """The env's epoch currents (10 Hz means) and the replay's agree on a steady forward drive."""
+    env = RobotinoBoxEnv(arena_size=replay.FREE_FLOOR, sensor_noise=False, drive=V2_LIKE)
+    env.reset(options={"pose": (0.0, 0.0, 0.0)})
+    for _ in range(4):
+        obs, *_ = env.step(0)
+    t = np.arange(0.0, 2.0, 0.02) + 0.02
+    sp = np.tile(GEAR * wheel_speeds((env.speed, 0.0)), (len(t), 1))
+    rec = data.Recording("synthetic", "none", env.speed, 0, t, sp, sp, sp, np.zeros((len(t), 3)))
+    tr = replay.replay(rec, env=replay.make_env(V2_LIKE))
+    last = tr.current[t > 1.5].mean(axis=0)
+    np.testing.assert_allclose(obs[1:4], last, atol=0.01)
+    assert obs[1] > 0.3 and obs[2] < 0.2  # M1 driven (friction, axle), M2 idle

@@ -46,6 +46,7 @@ class Params:
     dead_time: float
     ramp_time: float
     friction: dict
+    axle_friction: float = 0.0
 
     def drive(self, surface: str, timestep: float = 0.005) -> Drive:
         return Drive(
@@ -53,6 +54,7 @@ class Params:
             servo_gain=self.servo_gain, torque_limit=TORQUE_LIMIT, current_offset=self.current_offset,
             current_per_speed=self.current_per_speed, torque_constant=TORQUE_CONSTANT, timestep=timestep,
             dead_time=self.dead_time, wheel_friction=self.friction[surface], rotor_inertia=ROTOR_INERTIA,
+            axle_friction=self.axle_friction,
         )
 
 
@@ -95,14 +97,14 @@ def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_
     surfaces = sorted({r.surface for r in recs})
 
     def unpack(x: np.ndarray) -> Params:
-        kv, i0, c = np.exp(x[:3])
-        return replace(start, servo_gain=kv, current_offset=i0, current_per_speed=c,
-                       friction={**start.friction, **{s: float(np.exp(v)) for s, v in zip(surfaces, x[3:])}})
+        kv, i0, c, axle = np.exp(x[:4])
+        return replace(start, servo_gain=kv, current_offset=i0, current_per_speed=c, axle_friction=axle,
+                       friction={**start.friction, **{s: float(np.exp(v)) for s, v in zip(surfaces, x[4:])}})
 
-    x0 = np.log([start.servo_gain, start.current_offset, max(start.current_per_speed, 1e-4)]
-                + [start.friction[s] for s in surfaces])
-    lo = np.log([0.05, 1e-3, 1e-5] + [1e-3] * len(surfaces))
-    hi = np.log([10.0, 0.5, 0.2] + [1.5] * len(surfaces))
+    x0 = np.log([start.servo_gain, start.current_offset, max(start.current_per_speed, 1e-4),
+                 max(start.axle_friction, 1e-3)] + [start.friction[s] for s in surfaces])
+    lo = np.log([0.05, 1e-3, 1e-5, 1e-4] + [1e-3] * len(surfaces))
+    hi = np.log([10.0, 0.5, 0.2, 1.0] + [1.5] * len(surfaces))
     sol = least_squares(lambda x: steady_residuals(unpack(x), recs, duration), np.clip(x0, lo, hi),
                         bounds=(lo, hi), diff_step=1e-3, x_scale=1.0, xtol=1e-4, ftol=1e-5, max_nfev=max_nfev)
     return unpack(sol.x), {"cost": float(sol.cost), "nfev": int(sol.nfev), "rms": float(np.sqrt(np.mean(sol.fun ** 2)))}
@@ -110,7 +112,7 @@ def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_
 
 def fit_transient(start: Params, recs: list[Recording], dead_times=None, ramp_times=None) -> tuple[Params, dict]:
     """Dead time and ramp on a grid (5 ms steps for the dead time)."""
-    dead_times = np.round(np.arange(0.05, 0.141, 0.01), 3) if dead_times is None else dead_times
+    dead_times = np.round(np.arange(0.0, 0.121, 0.01), 3) if dead_times is None else dead_times
     ramp_times = (0.0, 0.025, 0.05, 0.1) if ramp_times is None else ramp_times
     scores = {}
     for d in dead_times:
@@ -146,14 +148,15 @@ def fit(recs: list[Recording], start: Params, duration: float = 2.5, dead_times=
 
 #: Where the fit starts (chosen by hand from the recorded steady states: kv from the gray deficit, the
 #: frictions from the forward currents, dead time from the 0.12 s to half speed).
-START = Params(servo_gain=1.6, current_offset=0.012, current_per_speed=0.001, dead_time=0.1, ramp_time=0.05,
-               friction={"gray": 0.4, "green": 0.4, "brown": 0.2, "table": 0.08})
+START = Params(servo_gain=1.55, current_offset=0.012, current_per_speed=0.001, dead_time=0.05, ramp_time=0.0,
+               friction={"gray": 0.4, "green": 0.4, "brown": 0.15, "table": 0.04}, axle_friction=0.1)
 
 
 def params_to_json(p: Params) -> dict:
     return {"servo_gain": float(p.servo_gain), "current_offset": float(p.current_offset),
             "current_per_speed": float(p.current_per_speed), "dead_time": float(p.dead_time),
             "ramp_time": float(p.ramp_time), "friction": {k: float(v) for k, v in p.friction.items()},
+            "axle_friction": float(p.axle_friction),
             "fixed": {"torque_constant": TORQUE_CONSTANT, "rotor_inertia": ROTOR_INERTIA, "torque_limit": TORQUE_LIMIT,
                       "integrator": "implicitfast", "timestep": 0.005}}
 
@@ -161,7 +164,7 @@ def params_to_json(p: Params) -> dict:
 def params_from_json(d: dict) -> Params:
     return Params(servo_gain=d["servo_gain"], current_offset=d["current_offset"],
                   current_per_speed=d["current_per_speed"], dead_time=d["dead_time"], ramp_time=d["ramp_time"],
-                  friction=dict(d["friction"]))
+                  friction=dict(d["friction"]), axle_friction=d.get("axle_friction", 0.0))
 
 
 def main(argv: list[str] | None = None) -> None:

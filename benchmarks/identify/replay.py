@@ -78,7 +78,7 @@ def replay(rec, drive: "str | Drive" = "v1", timestep: float | None = None,
     duration = float(rec.t[-1]) + dt
     control = shaped_setpoints(rec.t, rec.setpoint, drive, dt, duration)
     lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    control = np.clip(control, lo, hi)  # what MuJoCo applies (ctrllimited); the spins' 160+ rad/s
+    control = np.clip(drive.servo_setpoint(control), lo, hi)  # ctrllimited, as MuJoCo; the spins' 160+ rad/s
     n = len(control)
     state0 = np.zeros(mujoco.mj_stateSize(model, _STATE))
     mujoco.mj_getState(model, env.data, state0, _STATE)
@@ -88,7 +88,7 @@ def replay(rec, drive: "str | Drive" = "v1", timestep: float | None = None,
         r.rollout([model], [env.data], state0[None], control[None], state=states, sensordata=sensordata,
                   initial_warmstart=env.data.qacc_warmstart[None].copy(), nstep=n)
     torque, speed = np.abs(sensordata[0, :, 1:4]), sensordata[0, :, 16:19]
-    offset = drive.current_offset + drive.current_per_speed * np.abs(speed)
+    offset = drive.no_load_current(speed)
     current = motor_current(torque, offset, drive.torque_constant, GEAR)
     qpos = states[0, :, 1 : 1 + model.nq]
     w, z = qpos[:, 3], qpos[:, 6]

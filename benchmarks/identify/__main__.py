@@ -133,6 +133,36 @@ def issue_table(rows_by_drive: dict[str, list[dict]]) -> list[tuple[str, str, li
     return table
 
 
+def targets(rows_new: list[dict], rows_v1: list[dict]) -> list[dict]:
+    """Issue #26's targets per surface, on the held-out runs: RMS errors of the steady current and
+    velocity at most half of v1's; the current's change from 0.1 to 0.3 m/s (driven motors, per
+    direction) inside the recordings' range over directions; steady tracking within 5 points."""
+    out = []
+    for s in data.SURFACES:
+        new = [r for r in rows_new if r["surface"] == s and r["split"].startswith("heldout")]
+        old = [r for r in rows_v1 if r["surface"] == s and r["split"].startswith("heldout")]
+        a, b = surface_errors(new), surface_errors(old)
+        row = {"surface": s, "runs": a["n"], "current_rms": a["current_rms"], "current_rms_v1": b["current_rms"],
+               "velocity_rms": a["velocity_rms"], "velocity_rms_v1": b["velocity_rms"],
+               "rec_tracking": a["rec_tracking"], "sim_tracking": a["sim_tracking"]}
+        row["current_ok"] = a["current_rms"] <= 0.5 * b["current_rms"]
+        row["velocity_ok"] = a["velocity_rms"] <= 0.5 * b["velocity_rms"]
+        row["tracking_ok"] = abs(a["sim_tracking"] - a["rec_tracking"]) <= 0.05
+        deltas = {}
+        for r in rows_new:
+            if r["surface"] == s and r["speed"] in (0.1, 0.3):
+                on = r["driven"]
+                deltas.setdefault(r["direction"], {})[r["speed"]] = (r["rec_current"][on].mean(), r["sim_current"][on].mean())
+        pairs = [(d[0.3][0] - d[0.1][0], d[0.3][1] - d[0.1][1]) for d in deltas.values() if len(d) == 2]
+        if pairs:
+            rec_d, sim_d = np.array(pairs).T
+            row["delta_rec_range"] = (float(rec_d.min()), float(rec_d.max()))
+            row["delta_sim_range"] = (float(sim_d.min()), float(sim_d.max()))
+            row["delta_ok"] = bool(np.all((sim_d >= rec_d.min()) & (sim_d <= rec_d.max())))
+        out.append(row)
+    return out
+
+
 def write_outputs(out: Path, rows_by_drive: dict, traces_by_drive: dict, spins: dict, plots: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
     drives = list(rows_by_drive)
@@ -184,6 +214,22 @@ def write_outputs(out: Path, rows_by_drive: dict, traces_by_drive: dict, spins: 
                 e.append(f"| {name} | {a['from']:.0f} -> {a['to']:.0f} | {a['delay_half']:.3f} / {b['delay_half']:.3f} | "
                          f"{a['peak_current']:.2f} / {b['peak_current']:.2f} |")
         e.append("")
+    if "v1" in rows_by_drive:
+        for d in drives:
+            if d in ("v1", "v0"):
+                continue
+            e += [f"## Targets of issue #26: {d} against v1 on the held-out runs", "",
+                  "| surface | runs | current RMS (A) / v1 | velocity RMS (rad/s) / v1 | tracking rec / sim | "
+                  "0.1 -> 0.3 m/s current change, rec range / sim range (A) |", "|---|---|---|---|---|---|"]
+            for t in targets(rows_by_drive[d], rows_by_drive["v1"]):
+                ok = lambda k: "yes" if t.get(k) else "no"  # noqa: E731
+                delta = (f"{t['delta_rec_range'][0]:+.2f}..{t['delta_rec_range'][1]:+.2f} / "
+                         f"{t['delta_sim_range'][0]:+.2f}..{t['delta_sim_range'][1]:+.2f} ({ok('delta_ok')})"
+                         if "delta_ok" in t else "(0.1 m/s only)")
+                e.append(f"| {t['surface']} | {t['runs']} | {t['current_rms']:.3f} / {t['current_rms_v1']:.3f} "
+                         f"({ok('current_ok')}) | {t['velocity_rms']:.2f} / {t['velocity_rms_v1']:.2f} ({ok('velocity_ok')}) | "
+                         f"{100 * t['rec_tracking']:.1f} / {100 * t['sim_tracking']:.1f} % ({ok('tracking_ok')}) | {delta} |")
+            e.append("")
     (out / "errors.md").write_text("\n".join(e) + "\n")
     (out / "summary.json").write_text(json.dumps({"errors": summary, "versions": library_versions()}, indent=1))
     if plots:

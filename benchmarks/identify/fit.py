@@ -33,7 +33,7 @@ TORQUE_CONSTANT = 0.0514  # N m/A, Dunkermotoren GR 42x25 (BrOleg5 get_robot_par
 ROTOR_INERTIA = 1.04e-5  # kg m^2 at the shaft, BrOleg5/Slippage-compensation's identified motor model
 TORQUE_LIMIT = 1.2  # N m at the wheel (1.46 A above I0), chosen: above every recorded steady current
 CURRENT_SCALE, VELOCITY_SCALE = 0.05, 1.0  # A, rad/s: residual units
-TRANSIENT_WINDOW = 0.6  # s
+TRANSIENT_WINDOW = 0.6  # s: the step responses are read in the first 0.6 s
 
 
 @dataclass(frozen=True)
@@ -82,14 +82,33 @@ def steady_residuals(params: Params, recs: list[Recording], duration: float = 2.
     return np.concatenate(res)
 
 
-def transient_rms(params: Params, recs: list[Recording]) -> float:
-    """RMS (rad/s) of the driven motors' velocity error over the first TRANSIENT_WINDOW s."""
-    err = []
+RESPONSE_SHARES = (0.5, 0.8)  # of the steady velocity: the step response's two times
+
+
+def response_times(t: np.ndarray, velocity: np.ndarray, setpoint: np.ndarray, steady_velocity: np.ndarray) -> list[float]:
+    """Times (s) at which every driven motor first reaches each RESPONSE_SHARES of its steady velocity."""
+    on = compare.driven(setpoint[0])
+    share = velocity[:, on] / steady_velocity[on]
+    out = []
+    for q in RESPONSE_SHARES:
+        reached = np.all(share >= q, axis=1)
+        k = int(np.argmax(reached))
+        out.append(float(t[k]) if reached[k] else float("nan"))
+    return out
+
+
+def transient_error(params: Params, recs: list[Recording]) -> float:
+    """RMS (s) over RESPONSE_SHARES of the median response time's error (sim minus recorded). The
+    recordings' 30 ms rows are jittered in phase, so the median over runs resolves finer than a row."""
+    rec_t, sim_t = [], []
     for rec, tr in zip(recs, _simulate(params, recs, TRANSIENT_WINDOW)):
-        on = compare.driven(rec.setpoint[0])
         m = rec.t <= TRANSIENT_WINDOW
-        err.append((tr.velocity[:, on] - rec.velocity[m][:, on]).ravel())
-    return float(np.sqrt(np.mean(np.concatenate(err) ** 2)))
+        steady = compare.steady(rec.t, rec.velocity)
+        rec_t.append(response_times(rec.t[m], rec.velocity[m], rec.setpoint, steady))
+        sim_t.append(response_times(tr.t, tr.velocity, rec.setpoint, compare.steady(tr.t, tr.velocity) if tr.t[-1] >= 1.5
+                                    else tr.velocity[-3:].mean(axis=0)))
+    d = np.nanmedian(np.array(sim_t), axis=0) - np.nanmedian(np.array(rec_t), axis=0)
+    return float(np.sqrt(np.mean(d ** 2)))
 
 
 def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_nfev: int = 30) -> tuple[Params, dict]:
@@ -117,7 +136,7 @@ def fit_transient(start: Params, recs: list[Recording], dead_times=None, ramp_ti
     scores = {}
     for d in dead_times:
         for r in ramp_times:
-            scores[(float(d), float(r))] = transient_rms(replace(start, dead_time=float(d), ramp_time=float(r)), recs)
+            scores[(float(d), float(r))] = transient_error(replace(start, dead_time=float(d), ramp_time=float(r)), recs)
     (d, r), best = min(scores.items(), key=lambda kv: kv[1])
     return replace(start, dead_time=d, ramp_time=r), {"rms": best, "grid": {f"{k[0]:g}/{k[1]:g}": v for k, v in scores.items()}}
 
@@ -140,8 +159,8 @@ def fit(recs: list[Recording], start: Params, duration: float = 2.5, dead_times=
     p, s1 = fit_steady(start, recs, duration)
     log(f"stage 1 (steady): {p} {s1}")
     p, s2 = fit_transient(p, recs, dead_times, ramp_times)
-    log(f"stage 2 (transient): dead {p.dead_time} s, ramp {p.ramp_time} s, rms {s2['rms']:.3f} rad/s")
-    p, s3 = fit_steady(p, recs, duration)
+    log(f"stage 2 (transient): dead {p.dead_time} s, ramp {p.ramp_time} s, median response-time error {s2['rms']:.4f} s")
+    p, s3 = fit_steady(p, recs, duration, max_nfev=10)
     log(f"stage 3 (steady): {p} {s3}")
     return p, {"steady1": s1, "transient": s2, "steady": s3}
 

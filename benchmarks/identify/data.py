@@ -113,16 +113,21 @@ def find(surface: str, speed: float, direction_deg: int) -> Recording:
 
 
 #: The fit's split (benchmarks.identify.fit): the surface-independent constants are fit without
-#: HELDOUT_SURFACE; on every surface, directions that are an odd multiple of 15 deg and the
-#: HELDOUT_SPEED runs are never fit. A surface's own constants come from its training runs only.
+#: HELDOUT_SURFACE; on every surface, the directions in HELDOUT_DIRECTIONS and the HELDOUT_SPEED runs
+#: are never fit. A surface's own constants come from its training runs only.
+#: The directions are classed by the motors' shares of the body speed, |d_i . v| / |v|: multiples of
+#: 60 deg {0.87, 0, 0.87}, 30 mod 60 {0.5, 0.5, 1}, 15 or 45 mod 60 {0.26, 0.71, 0.97} (a slow motor).
+#: The first split held out every odd multiple of 15 deg, so the slow-motor class was never fit; this
+#: one holds out the 45 mod 60 half of it (45, 105, ..., 345 deg) and fits the 15 mod 60 half.
 HELDOUT_SURFACE = "green"
 HELDOUT_SPEED = 0.2
+HELDOUT_DIRECTIONS = tuple(range(45, 360, 60))
 
 
 def split_of(rec: Recording) -> str:
-    """'train', 'heldout-direction', 'heldout-speed' (precedence in that order reversed), or
-    'heldout-surface' for a training direction and speed on HELDOUT_SURFACE."""
-    if rec.direction_deg % 30:
+    """'heldout-direction', 'heldout-speed', 'heldout-surface' (a training direction and speed on
+    HELDOUT_SURFACE) or 'train', in that precedence."""
+    if rec.direction_deg in HELDOUT_DIRECTIONS:
         return "heldout-direction"
     if abs(rec.speed - HELDOUT_SPEED) < 1e-6:
         return "heldout-speed"

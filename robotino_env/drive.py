@@ -153,11 +153,53 @@ DRIVE_V1 = Drive(
     timestep=0.005,
 )
 
-DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1}
+#: RobotinoBox-v2's floors, from BrOleg5/research-wheel-slippage's recordings (assets/data/wheel-slippage):
+#: two carpets ("gray", "green"), a brown covering and a table top.
+V2_SURFACES = ("gray", "green", "brown", "table")
+#: v2's default floor. The paper does not name its floor. The AUTHORS' controller splits motor current at
+#: 0.33 and 0.67 A; of the recorded floors only brown puts a freely driving motor between them (forward
+#: 0.61-0.64 A), the table top below the lower split (0.31 A), the carpets above the upper one (0.98-1.12 A),
+#: where free driving would read like a push.
+V2_DEFAULT_SURFACE = "brown"
+#: Each floor's dry wheel friction (N m), fitted (benchmarks.identify.fit; green's alone, from its own runs).
+V2_WHEEL_FRICTION = {"gray": 0.4157, "green": 0.3729, "brown": 0.1637, "table": 0.07257}
+
+#: RobotinoBox-v2: the drive identified on a real Robotino's recordings (benchmarks.identify.fit, issue #26).
+#: Fitted: servo gain, dead time and ramp, no-load current and its speed term, axle friction (shared), the
+#: wheel friction per floor. Sourced: k_t 0.0514 N m/A and rotor inertia 1.04e-5 kg m^2 (BrOleg5). Chosen:
+#: torque limit 1.2 N m; implicitfast at 5 ms (with Euler at 5 ms a gain of 2 diverged at 0.3 m/s in a first trial).
+#: Figures: assets/robotino/README.md.
+DRIVES_V2 = {
+    surface: Drive(
+        name=f"v2 ({surface})",
+        integrator="implicitfast",
+        ramp_time=0.05,
+        servo_gain=1.485,
+        torque_limit=1.2,
+        current_offset=0.001,
+        current_per_speed=1e-05,
+        torque_constant=0.0514,
+        timestep=0.005,
+        dead_time=0.04,
+        wheel_friction=friction,
+        rotor_inertia=1.04e-5,
+        axle_friction=0.06771,
+    )
+    for surface, friction in V2_WHEEL_FRICTION.items()
+}
+DRIVE_V2 = DRIVES_V2[V2_DEFAULT_SURFACE]
+
+DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1, "v2": DRIVE_V2}
 
 
-def get_drive(drive: "str | Drive") -> Drive:
-    """The preset of that name, or the given Drive itself."""
+def get_drive(drive: "str | Drive", surface: str | None = None) -> Drive:
+    """The preset of that name, or the given Drive itself; ``surface`` picks v2's floor (v2 only)."""
+    if surface is not None:
+        if drive != "v2":
+            raise ValueError(f"surface= applies to drive='v2' only, got drive={drive!r}")
+        if surface not in DRIVES_V2:
+            raise ValueError(f"surface must be one of {list(V2_SURFACES)}, got {surface!r}")
+        return DRIVES_V2[surface]
     if isinstance(drive, Drive):
         return drive
     if isinstance(drive, str) and drive in DRIVES:

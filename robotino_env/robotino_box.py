@@ -191,7 +191,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
       ``ctrlrange`` (+-10 rad/s) can command: 0.4 m/s (sideways, the rear wheel turns fastest).
     - ``epoch_duration=0.5``, ``sample_rate=10.0``: seconds per epoch, samples per second; positive,
       with a whole number of samples per epoch.
-    - ``drive="v1"``: the drive preset, "v1" or "v0", or a ``robotino_env.drive.Drive``;
+    - ``surface=None``: the floor of ``drive="v2"`` (RobotinoBox-v2), one of "gray", "green" (carpets),
+      "brown", "table"; None: brown (``robotino_env.drive.V2_DEFAULT_SURFACE``, the reason there).
+      Each is the wheel friction fitted on a real Robotino's recordings on that floor.
+    - ``drive="v1"``: the drive preset, "v2", "v1" or "v0", or a ``robotino_env.drive.Drive``;
       ``ramp_time`` (s, >= 0) and ``torque_limit`` (N m at the wheel, > 0) override its values.
     - ``timestep`` (None: the drive's, 5 ms): physics step in s, in (0, 0.01] (``TIMESTEP_MAX``) with
       ``1 / (sample_rate * timestep)`` a whole number. v1's 5 ms is the convergence rule's result:
@@ -259,14 +262,16 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         drive: str | Drive = "v1",
         ramp_time: float | None = None,
         torque_limit: float | None = None,
+        surface: str | None = None,
     ) -> None:
         EzPickle.__init__(
             self, arena_size, speed, epoch_duration, sample_rate, timestep, sensor_noise, ir_noise,
             current_noise, accel_noise, current_offset, torque_constant, bumper_threshold,
             start_clearance, utility_accel_unit, render_mode, width, height, xml_file, drive, ramp_time,
-            torque_limit,
+            torque_limit, surface,
         )  # fmt: skip
-        self.drive = get_drive(drive).with_overrides(
+        self.surface = surface
+        self.drive = get_drive(drive, surface).with_overrides(
             timestep=timestep, current_offset=current_offset, torque_constant=torque_constant,
             ramp_time=ramp_time, torque_limit=torque_limit,
         )  # fmt: skip

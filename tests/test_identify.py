@@ -203,3 +203,25 @@ def test_env_current_is_the_replays_for_a_v2_like_drive():
     last = tr.current[t > 1.5].mean(axis=0)
     np.testing.assert_allclose(obs[1:4], last, atol=0.01)
     assert obs[1] > 0.3 and obs[2] < 0.2  # M1 driven (friction, axle), M2 idle
+
+
+def test_v2_surface_argument_and_default():
+    import pickle
+
+    from robotino_env.drive import DRIVES_V2, V2_DEFAULT_SURFACE, V2_WHEEL_FRICTION
+
+    assert V2_DEFAULT_SURFACE == "brown"
+    env = RobotinoBoxEnv(drive="v2")
+    assert env.drive is DRIVES_V2["brown"]
+    frictions = []
+    for s in ("gray", "green", "brown", "table"):
+        e = RobotinoBoxEnv(drive="v2", surface=s)
+        adr = int(e.model.joint("wheel1").dofadr[0])
+        frictions.append(float(e.model.dof_frictionloss[adr]))
+        assert pickle.loads(pickle.dumps(e)).drive == e.drive  # EzPickle carries the surface
+    assert frictions == [V2_WHEEL_FRICTION[s] for s in ("gray", "green", "brown", "table")]
+    assert frictions[0] > frictions[2] > frictions[3] > 0  # carpet > brown > table
+    with pytest.raises(ValueError, match="surface= applies to drive='v2' only"):
+        RobotinoBoxEnv(drive="v1", surface="gray")
+    with pytest.raises(ValueError, match="surface must be one of"):
+        RobotinoBoxEnv(drive="v2", surface="carpet")

@@ -27,6 +27,10 @@ INTEGRATORS = {
 }
 
 
+#: Wheel speed (rad/s) over which the axle friction's current sets in (tanh), so that a motor held
+#: still draws I0 only.
+AXLE_SPEED = 0.1
+
 #: Upper bound of the servo's torque limit at the wheel, N m. The wheels' traction limit is
 #: mu N r_w = 1.0 x 36 N x 0.04 m = 1.44 N m (model README): above it a stall spins the wheel
 #: instead of stalling the motor, so more torque has nothing to act on; 2 N m leaves room for a
@@ -44,6 +48,10 @@ DRIVE_BOUNDS: dict[str, tuple[float, float, str, bool, str]] = {
     "current_per_speed": (0.0, 1.0, "A s/rad", False, " (at 1 A s/rad a wheel at 2 rad/s already reads the 2 A full scale)"),
     "torque_constant": (0.0, math.inf, "N m/A", True, ""),
     "timestep": (0.0, math.inf, "s", True, ""),
+    "dead_time": (0.0, math.inf, "s", False, ""),
+    "wheel_friction": (0.0, math.inf, "N m", False, ""),
+    "rotor_inertia": (0.0, math.inf, "kg m^2", False, ""),
+    "axle_friction": (0.0, TORQUE_LIMIT_MAX, "N m", False, ""),
 }
 
 
@@ -61,6 +69,17 @@ class Drive:
     :param current_per_speed: no-load current per rad/s of wheel speed, in A s/rad.
     :param torque_constant: motor torque constant k_t in N m/A (current = torque / (16 k_t)).
     :param timestep: default physics timestep in s for this drive.
+    :param dead_time: seconds from a new set-point to the start of its ramp (0: none; v0, v1).
+    :param wheel_friction: dry friction of each omniwheel's ball joint in N m (MuJoCo
+        ``frictionloss`` on its three dofs): the floor's rolling resistance, felt by the motor about
+        the axle and, about the roller direction, as a drag on the body; 0: none (v0, v1).
+    :param rotor_inertia: the motor's rotor inertia in kg m^2 at the shaft; > 0 sets each wheel's
+        armature to ``rotor_inertia * 16**2`` (reflected through the gear) on its ball joint's three
+        dofs; 0 keeps the model XML's armature (v0, v1).
+    :param axle_friction: the motor's and gear's own dry friction about the axle in N m at the wheel,
+        lumped into the drive rather than the physics: a turning motor draws
+        ``axle_friction / (16 k_t)`` more (``no_load_current``) and its servo falls short of the
+        set-point by ``axle_friction / servo_gain`` (``servo_setpoint``); 0: none (v0, v1).
 
     Every number is checked when the Drive is made (``TypeError`` for what is not a real number,
     bools included; ``ValueError`` out of range, infinity included) and stored as a Python float;
@@ -77,6 +96,10 @@ class Drive:
     current_per_speed: float
     torque_constant: float
     timestep: float
+    dead_time: float = 0.0
+    wheel_friction: float = 0.0
+    rotor_inertia: float = 0.0
+    axle_friction: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -86,6 +109,32 @@ class Drive:
         for name, (low, high, unit, low_open, why) in DRIVE_BOUNDS.items():
             # a numpy scalar means the number it prints (robotino_env._checks.as_number)
             object.__setattr__(self, name, check_real(name, getattr(self, name), low, high, unit, low_open, why, "Drive."))
+
+    def setpoint_shape(self, elapsed: np.ndarray, timestep: float) -> np.ndarray:
+        """Share of a set-point change applied in the physics steps that start ``elapsed`` s after it.
+
+        A step runs with the value at its end, t = elapsed + timestep: ``smoothstep_share`` with
+        this drive's dead time and ramp. With no dead time this is the env's epoch ramp
+        (``ramp_share``), step k at t = k dt.
+        """
+        return smoothstep_share(np.asarray(elapsed, dtype=np.float64) + timestep, self.ramp_time, self.dead_time)
+
+    def servo_setpoint(self, control: np.ndarray) -> np.ndarray:
+        """The wheel set-points the servo reaches without load: each shortened by axle_friction / kv
+        towards 0 (never past it)."""
+        if self.axle_friction <= 0.0:
+            return control
+        short = self.axle_friction / self.servo_gain
+        return np.sign(control) * np.maximum(np.abs(control) - short, 0.0)
+
+    def no_load_current(self, wheel_speed: np.ndarray) -> np.ndarray:
+        """The current without wheel torque, in A: I0 + c |omega| and, for a turning motor, the axle
+        friction's share, axle_friction / (16 k_t) * tanh(|omega| / 0.1 rad/s)."""
+        speed = np.abs(wheel_speed)
+        current = self.current_offset + self.current_per_speed * speed
+        if self.axle_friction > 0.0:
+            current = current + self.axle_friction / (16.0 * self.torque_constant) * np.tanh(speed / AXLE_SPEED)
+        return current
 
     def with_overrides(self, **overrides: Any) -> "Drive":
         """A copy with the given fields replaced (None values are ignored), named "<name>, modified";
@@ -125,11 +174,53 @@ DRIVE_V1 = Drive(
     timestep=0.005,
 )
 
-DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1}
+#: RobotinoBox-v2's floors, from BrOleg5/research-wheel-slippage's recordings (assets/data/wheel-slippage):
+#: two carpets ("gray", "green"), a brown covering and a table top.
+V2_SURFACES = ("gray", "green", "brown", "table")
+#: v2's default floor. The paper does not name its floor. The AUTHORS' controller splits motor current at
+#: 0.33 and 0.67 A; of the recorded floors only brown puts a freely driving motor between them (forward
+#: 0.61-0.64 A), the table top below the lower split (0.31 A), the carpets above the upper one (0.98-1.12 A),
+#: where free driving would read like a push.
+V2_DEFAULT_SURFACE = "brown"
+#: Each floor's dry wheel friction (N m), fitted (benchmarks.identify.fit; green's alone, from its own runs).
+V2_WHEEL_FRICTION = {"gray": 0.4157, "green": 0.3729, "brown": 0.1637, "table": 0.07257}
+
+#: RobotinoBox-v2: the drive identified on a real Robotino's recordings (benchmarks.identify.fit, issue #26).
+#: Fitted: servo gain, dead time and ramp, no-load current and its speed term, axle friction (shared), the
+#: wheel friction per floor. Sourced: k_t 0.0514 N m/A and rotor inertia 1.04e-5 kg m^2 (BrOleg5). Chosen:
+#: torque limit 1.2 N m; implicitfast at 5 ms (with Euler at 5 ms a gain of 2 diverged at 0.3 m/s in a first trial).
+#: Figures: assets/robotino/README.md.
+DRIVES_V2 = {
+    surface: Drive(
+        name=f"v2 ({surface})",
+        integrator="implicitfast",
+        ramp_time=0.05,
+        servo_gain=1.485,
+        torque_limit=1.2,
+        current_offset=0.001,
+        current_per_speed=1e-05,
+        torque_constant=0.0514,
+        timestep=0.005,
+        dead_time=0.04,
+        wheel_friction=friction,
+        rotor_inertia=1.04e-5,
+        axle_friction=0.06771,
+    )
+    for surface, friction in V2_WHEEL_FRICTION.items()
+}
+DRIVE_V2 = DRIVES_V2[V2_DEFAULT_SURFACE]
+
+DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1, "v2": DRIVE_V2}
 
 
-def get_drive(drive: "str | Drive") -> Drive:
-    """The preset of that name, or the given Drive itself."""
+def get_drive(drive: "str | Drive", surface: str | None = None) -> Drive:
+    """The preset of that name, or the given Drive itself; ``surface`` picks v2's floor (v2 only)."""
+    if surface is not None:
+        if drive != "v2":
+            raise ValueError(f"surface= applies to drive='v2' only, got drive={drive!r}")
+        if surface not in DRIVES_V2:
+            raise ValueError(f"surface must be one of {list(V2_SURFACES)}, got {surface!r}")
+        return DRIVES_V2[surface]
     if isinstance(drive, Drive):
         return drive
     if isinstance(drive, str) and drive in DRIVES:
@@ -137,18 +228,25 @@ def get_drive(drive: "str | Drive") -> Drive:
     raise ValueError(f"drive must be one of {sorted(DRIVES)} or a robotino_env.drive.Drive, got {drive!r}")
 
 
+def smoothstep_share(t: np.ndarray, ramp_time: float, dead_time: float = 0.0) -> np.ndarray:
+    """Share of a set-point change reached ``t`` s after it: 0 until ``dead_time``, then the
+    smoothstep s(x) = 3x^2 - 2x^3 with x = min((t - dead_time) / ramp_time, 1); with ``ramp_time``
+    0, a step at ``dead_time``. The one ramp formula of the env, the twin and the identification."""
+    t = np.asarray(t, dtype=np.float64) - dead_time
+    if ramp_time <= 0.0:
+        return (t > -1e-12).astype(np.float64)
+    x = np.clip(t / ramp_time, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
 def ramp_share(ramp_time: float, timestep: float, first: int, count: int) -> np.ndarray:
     """Share of a set-point change applied at physics steps ``first`` .. ``first + count - 1``.
 
-    The steps are counted from the change (step 1 is the first step after it): a smoothstep,
-    s(x) = 3x^2 - 2x^3 with x = min(k dt / ramp_time, 1), where step k runs with the value at its
-    end, t = k dt. The wheel set-point at step k is ``s_k * (target - start) + start``. RobotinoBox
-    changes set-points at each epoch's start (``first=1, count=frame_skip``); the REST twin at any
-    physics step (``first`` the steps since the last change, plus one). Both call this one
-    function, so that their set-points are the same numbers. ``ramp_time`` 0 gives all ones.
+    The steps are counted from the change (step 1 is the first step after it), and step k runs with
+    the value at its end, t = k dt (``smoothstep_share``, no dead time). The wheel set-point at step
+    k is ``s_k * (target - start) + start``. RobotinoBox changes set-points at each epoch's start
+    (``first=1, count=frame_skip``); the REST twin at any physics step (``first`` the steps since
+    the last change, plus one). Both call this one function, so that their set-points are the same
+    numbers. ``ramp_time`` 0 gives all ones.
     """
-    k = np.arange(first, first + count, dtype=np.float64)
-    if ramp_time <= 0.0:
-        return np.ones_like(k)
-    x = np.minimum(k * timestep / ramp_time, 1.0)
-    return x * x * (3.0 - 2.0 * x)
+    return smoothstep_share(np.arange(first, first + count, dtype=np.float64) * timestep, ramp_time)

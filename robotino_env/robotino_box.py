@@ -240,9 +240,13 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
       with a whole number of samples per epoch, and at most ``MAX_STEPS_PER_EPOCH`` (100,000) physics
       steps an epoch: the env plans and records an epoch in buffers of 176 bytes a physics step
       (18 MB at the bound; ``record_physics_states`` adds 280 bytes a step).
-    - ``drive="v1"``: the drive preset, "v1" or "v0", or a ``robotino_env.drive.Drive``;
-      ``ramp_time`` (s, from 0 to ``epoch_duration``: each epoch's ramp starts from the set-point the
-      last one ramped to) and ``torque_limit`` (N m at the wheel, in (0, 2]: above the wheels'
+    - ``surface=None``: the floor of ``drive="v2"`` (the identified drive, not registered as an env
+      version: model README), one of "gray", "green" (carpets), "brown", "table"; None: brown
+      (``robotino_env.drive.V2_DEFAULT_SURFACE``, the reason there). Each is the wheel friction
+      fitted on a real Robotino's recordings on that floor.
+    - ``drive="v1"``: the drive preset, "v2", "v1" or "v0", or a ``robotino_env.drive.Drive``;
+      ``ramp_time`` (s; with the drive's dead time at most ``epoch_duration``: each epoch's ramp
+      starts from the set-point the last one ramped to) and ``torque_limit`` (N m at the wheel, in (0, 2]: above the wheels'
       traction limit of 1.44 N m more torque only spins them) override its values.
     - ``timestep`` (None: the drive's, 5 ms): physics step in s, in (0, 0.01] (``TIMESTEP_MAX``) with
       ``1 / (sample_rate * timestep)`` a whole number. v1's 5 ms is the convergence rule's result:
@@ -340,12 +344,13 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         drive: str | Drive = "v1",
         ramp_time: float | None = None,
         torque_limit: float | None = None,
+        surface: str | None = None,
     ) -> None:
         EzPickle.__init__(
             self, arena_size, speed, epoch_duration, sample_rate, timestep, sensor_noise, ir_noise,
             current_noise, accel_noise, current_offset, torque_constant, bumper_threshold,
             start_clearance, utility_accel_unit, render_mode, width, height, xml_file, drive, ramp_time,
-            torque_limit,
+            torque_limit, surface,
         )  # fmt: skip
         # the overrides are checked under their own names before they reach the Drive
         overrides = {"timestep": timestep, "current_offset": current_offset, "torque_constant": torque_constant,
@@ -354,7 +359,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         for name, value in overrides.items():
             if value is not None:
                 overrides[name] = check_real(name, value, *bounds[name])
-        self.drive = get_drive(drive).with_overrides(**overrides)
+        self.surface = surface
+        self.drive = get_drive(drive, surface).with_overrides(**overrides)
         timestep, current_offset, torque_constant = (
             self.drive.timestep, self.drive.current_offset, self.drive.torque_constant
         )
@@ -418,11 +424,11 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
                 f"{steps:,} ({epoch_duration:g} s / {timestep:g} s): the env plans and records each epoch in buffers "
                 f"of {_BYTES_PER_STEP} bytes a step ({MAX_STEPS_PER_EPOCH * _BYTES_PER_STEP / 1e6:.0f} MB at the bound)"
             )
-        if self.drive.ramp_time > epoch_duration:
+        if self.drive.dead_time + self.drive.ramp_time > epoch_duration:
             raise ValueError(
-                f"ramp_time must be at most epoch_duration ({epoch_duration:g} s), got {self.drive.ramp_time:g} s: "
-                f"each epoch's ramp starts from the set-point the last epoch ramped to, so a longer ramp would "
-                f"jump at every epoch"
+                f"ramp_time must be at most epoch_duration ({epoch_duration:g} s) less the drive's dead time "
+                f"({self.drive.dead_time:g} s), got {self.drive.ramp_time:g} s: each epoch's ramp starts from the "
+                f"set-point the last epoch ramped to, so a longer ramp would jump at every epoch"
             )
         if length / 2 - ROBOT_RADIUS - start_clearance <= 0 or width_y / 2 - ROBOT_RADIUS - start_clearance <= 0:
             raise ValueError(
@@ -548,6 +554,14 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         model.actuator_gainprm[:, 0] = drive.servo_gain  # velocity servo: force = kv (ctrl - velocity)
         model.actuator_biasprm[:, 2] = -drive.servo_gain
         model.actuator_forcerange[:] = (-drive.torque_limit, drive.torque_limit)
+        if drive.wheel_friction > 0.0:  # the floor's rolling resistance (v2); v0/v1 keep the XML's wheels
+            for i in (1, 2, 3):
+                adr = int(model.joint(f"wheel{i}").dofadr[0])
+                model.dof_frictionloss[adr : adr + 3] = drive.wheel_friction
+        if drive.rotor_inertia > 0.0:  # the motor's rotor, reflected through the gear (v2)
+            for i in (1, 2, 3):
+                adr = int(model.joint(f"wheel{i}").dofadr[0])
+                model.dof_armature[adr : adr + 3] = drive.rotor_inertia * GEAR**2
         model.actuator_forcelimited[:] = 1
 
     def _ramp_profile(self) -> np.ndarray | None:
@@ -559,6 +573,9 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         zero, and the current increments and acceleration changes converge in the timestep (the
         model README has the measurement).
         """
+        if self.drive.dead_time > 0.0:  # v2: the set-point waits, then ramps (Drive.setpoint_shape)
+            elapsed = np.arange(self.frame_skip, dtype=np.float64) * self.model.opt.timestep
+            return self.drive.setpoint_shape(elapsed, self.model.opt.timestep)[:, None]
         if self.drive.ramp_time <= 0.0:
             return None
         return ramp_share(self.drive.ramp_time, self.model.opt.timestep, 1, self.frame_skip)[:, None]
@@ -719,6 +736,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         else:  # the set-points move from the last epoch's to the new ones along the ramp (acceleration factor)
             np.multiply(self._ramp, target - self._setpoint, out=self._control[0])
             self._control[0] += self._setpoint
+        if self.drive.axle_friction > 0.0:  # v2: the servo falls short by the axle friction over kv
+            self._control[0] = self.drive.servo_setpoint(self._control[0])
         self._setpoint[:] = target
         samples = self._simulate(self.frame_skip)
         obs = self._epoch_observation(samples)
@@ -752,6 +771,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         control = np.asarray(control, dtype=np.float64)
         if control.shape != (n, self.model.nu):
             raise ValueError(f"control must have shape ({n}, {self.model.nu}), got {control.shape}")
+        if self.drive.axle_friction > 0.0:  # as in step: the servo falls short by the axle friction over kv
+            control = self.drive.servo_setpoint(control)
         self._control[0, :n] = control
         sample = self._simulate(n)[0].copy()
         self._samples[-1] = sample
@@ -790,7 +811,10 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         samples[0] = samples[-1]
         new = samples[1 : n + 1]
         np.mean(raw[:, :16].reshape(n, self.n_substeps, 16), axis=1, out=new)
-        if self.drive.current_per_speed > 0.0:  # no-load current from the mean |wheel speed|
+        if self.drive.axle_friction > 0.0:  # v2: a turning motor's axle friction draws current too
+            speed = np.abs(raw[:, 16:19]).reshape(n, self.n_substeps, 3).mean(axis=1)
+            offset = self.drive.no_load_current(speed)
+        elif self.drive.current_per_speed > 0.0:  # no-load current from the mean |wheel speed|
             speed = np.abs(raw[:, 16:19]).reshape(n, self.n_substeps, 3).mean(axis=1)
             offset = self.current_offset + self.drive.current_per_speed * speed
         else:

@@ -89,6 +89,11 @@ class TwinSimulation:
         env = gym.make(env_id, **(env_kwargs or {})).unwrapped
         if not isinstance(env, RobotinoBoxEnv):
             raise ValueError(f"{env_id} is not a RobotinoBox env")
+        if env.drive.dead_time > 0.0:
+            raise ValueError(
+                f"the twin does not model a drive's dead time yet ({env.drive.name}: {env.drive.dead_time:g} s, the "
+                f"identified v2 drive); serve drive='v1' or 'v0'"
+            )
         self.env_id, self.env_kwargs, self.env = env_id, dict(env_kwargs or {}), env
         self.clock, self.time_scale = clock, float(time_scale)
         self.dt = float(env.model.opt.timestep)

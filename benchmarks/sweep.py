@@ -288,6 +288,14 @@ class _RayProgress:
         return dict(self.state)
 
 
+def init_local_ray(cpus: int, **kw: Any) -> None:
+    """Start a Ray of our own with ``cpus`` CPUs, even where ``RAY_ADDRESS`` is set or a cluster runs on
+    this machine (``ray.init()`` without ``address="local"`` would join it, and then refuses ``num_cpus``)."""
+    import ray
+
+    ray.init(address="local", num_cpus=cpus, **kw)
+
+
 def _ray_task(run: Run, inputs: dict[str, bytes], progress=None) -> dict[str, bytes]:
     """One run in a temporary folder of the worker: its input files in, its files (record last) out;
     its progress to the ``progress`` actor, if one is given."""
@@ -320,8 +328,8 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
             kw["runtime_env"] = runtime_env
         if address:
             ray.init(address=address, **kw)
-        else:  # "local": a new Ray of our own, even where RAY_ADDRESS or a running cluster is found
-            ray.init(address="local", num_cpus=jobs, **kw)
+        else:
+            init_local_ray(jobs, **kw)
     report = _reporter(failures, describe)
     try:
         task = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=False)(_ray_task)

@@ -90,12 +90,24 @@ ray = pytest.importorskip("ray", reason="the Ray backend needs the cluster extra
 
 @pytest.fixture(scope="module")
 def local_ray():
+    """A Ray of the tests' own with 2 CPUs, started as the product starts one (``sweep.init_local_ray``),
+    so that a Ray cluster running on the machine (or ``RAY_ADDRESS`` pointing at one) is never joined."""
     import ray.cloudpickle
 
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    mp = pytest.MonkeyPatch()
+    mp.setenv("RAY_ADDRESS", "127.0.0.1:9")  # a cluster that is not there: joining it would fail
+    try:
+        sweep.init_local_ray(2, include_dashboard=False, log_to_driver=False)
+    finally:
+        mp.undo()
     yield
     ray.shutdown()
+
+
+def test_the_tests_ray_is_a_local_one_of_two_cpus(local_ray):
+    """Joining a running cluster (``ray start --head --num-cpus 1``) would give its CPUs, or fail."""
+    assert ray.cluster_resources().get("CPU") == 2
 
 
 def test_ray_sweep_equals_the_process_pool(local_ray, tmp_path):

@@ -158,6 +158,10 @@ def test_parallel_jobs_match_inline_and_saved_models_evaluate_again(tmp_path, ca
     res = compare.main(["--evaluate", str(tmp_path / "jobs")])
     assert res["differ"] == [] and res["missing"] == [] and res["matches_stored"] == 2 + 2 + 2 + 1  # checkpoints
     assert (tmp_path / "jobs" / "evaluation-2x8.json").exists()
+    for option in ("--eval-episodes", "--eval-steps"):
+        with pytest.raises(SystemExit):
+            compare.parse_args(["--evaluate", str(tmp_path / "jobs"), option, "0"])
+        assert f"{option} must be at least 1" in capsys.readouterr().err
     more = compare.main(["--evaluate", str(tmp_path / "jobs"), "--eval-episodes", "3"])
     assert more["episodes"] == 3 and more["matches_stored"] == 0
     ev = more["evaluations"][_name("esmc", "plain", "paper", 0, 64)]["64"]
@@ -205,7 +209,9 @@ def test_bad_arguments(capsys):
                        (["--address", "auto"], "--backend ray"),
                        (["--threshold", "1.5"], "between 0 and 1"),
                        (["--env", "RobotinoBox-v9"], "not a registered Gymnasium env"),
-                       (["--quick", "--steps", "100"], "multiples of ppo's n_envs = 8")]:
+                       (["--quick", "--steps", "100"], "multiples of ppo's n_envs = 8"),
+                       (["--checkpoints", "0"], "--checkpoints are env steps and must be at least 1"),
+                       (["--checkpoints", "1200", "-5"], "must be at least 1, got 1200 -5")]:
         with pytest.raises(SystemExit):
             compare.parse_args(argv)
         assert says in capsys.readouterr().err, argv

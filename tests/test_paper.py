@@ -193,3 +193,16 @@ def test_env_option_sets_the_runs_env_and_its_own_folder():
     assert BaseRun("correlation", "raw", 0, 10).config()["env_id"] == "RobotinoBox-v1"
     fail = FailureRun(0, 10, 20, 1.0, 2.0, 5, "RobotinoBox-v0")
     assert fail.base.env_id == "RobotinoBox-v0" and fail.config()["env_id"] == "RobotinoBox-v0"
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["fig4", "--first-seed", "-2"], "--first-seed must be at least 0"),
+    (["fig4", "--env", "Foo-v0"], "not a registered Gymnasium env"),
+    (["weighting", "--first-seed", "-1"], "--first-seed must be at least 0"),
+])
+def test_bad_arguments_fail_before_any_run(argv, says, capsys):
+    """Each is refused by the command line, not by every run one after the other."""
+    parse = cli.parse_weighting if argv[0] == "weighting" else cli.parse_args
+    with pytest.raises(SystemExit):
+        parse(argv)
+    assert says in capsys.readouterr().err

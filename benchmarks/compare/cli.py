@@ -105,7 +105,7 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
             keep.update({"reeval_episodes": given.get("eval_episodes"), "reeval_steps": given.get("eval_steps")})
             for k in ("reeval_episodes", "reeval_steps"):
                 if keep[k] is not None and keep[k] < 1:
-                    p.error(f"--{k[7:].replace('_', '-')} must be at least 1")
+                    p.error(f"--eval-{k[len('reeval_'):]} must be at least 1")
         return replace(base, **keep, replot=ns["replot"], evaluate=ns["evaluate"])
     args = replace(d, **{**(QUICK if ns["quick"] else {}), **given}, quick=ns["quick"])
     for f in ("steps", "seeds", "jobs", "window", "bin", "eval_episodes", "eval_steps", "bootstrap_reps"):
@@ -113,6 +113,8 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
             p.error(f"--{f.replace('_', '-')} must be at least 1")
     if args.first_seed < 0:
         p.error("--first-seed must be at least 0")
+    if any(c < 1 for c in args.checkpoints):
+        p.error(f"--checkpoints are env steps and must be at least 1, got {' '.join(map(str, args.checkpoints))}")
     if not 0 < args.threshold < 1:
         p.error("--threshold must be a collision rate between 0 and 1")
     if args.steps % args.bin:

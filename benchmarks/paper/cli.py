@@ -59,6 +59,9 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
     for f in ("seeds", "jobs"):
         if getattr(args, f) < 1:
             p.error(f"--{f} must be at least 1")
+    if args.first_seed < 0:
+        p.error("--first-seed must be at least 0")
+    _check_env_id(p, args.env_id)
     if args.backend != "ray" and (args.address or args.runtime_env):
         p.error("--address and --runtime-env are for --backend ray")
     if args.runtime_env:
@@ -71,6 +74,16 @@ def parse_args(argv: list[str] | None = None) -> PaperArgs:
     if not 0 <= args.fail_start_min < args.fail_end_min <= args.after_min:
         p.error("the failure window must lie inside the minutes after training")
     return args
+
+
+def _check_env_id(p: argparse.ArgumentParser, env_id: str) -> None:
+    """An unknown --env fails here, before any run starts (not once per run)."""
+    import gymnasium as gym
+
+    import robotino_env  # noqa: F401  registers RobotinoBox-v0/v1
+
+    if env_id not in gym.registry:
+        p.error(f"--env {env_id!r} is not a registered Gymnasium env (RobotinoBox: {', '.join(robotino_env.ENV_IDS)})")
 
 
 def parse_weighting(argv: list[str]):

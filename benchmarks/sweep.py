@@ -235,13 +235,19 @@ def one_thread_per_run() -> None:
         os.environ.setdefault(var, "1")
 
 
-def _init_worker(counter) -> None:
-    """Process-pool initializer: one core per run, and a screen line for this worker's progress bars."""
+def _init_worker(counter, pids) -> None:
+    """Process-pool initializer: one core per run, a screen line for this worker's progress bars, its pid
+    for the driver (which ends the workers on Ctrl-C), and SIGINT ignored: a terminal's Ctrl-C goes to
+    the whole process group, and a worker that took it would fail its run and go on to the next one."""
     global _SLOT
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     one_thread_per_run()
     with counter.get_lock():
         counter.value += 1
         _SLOT = counter.value
+        pids[_SLOT - 1] = os.getpid()
 
 
 def _pool_task(run: Run, out: str, progress: bool) -> dict[str, Any]:
@@ -256,22 +262,79 @@ def _execute_pool(batch: list[Run], out: Path, jobs: int, progress: bool, failur
     overall = tqdm(total=len(batch), desc="runs", unit="run", disable=not progress or None, position=0)
     if jobs > 1 and len(batch) > 1:
         ctx = multiprocessing.get_context("spawn")
-        counter = ctx.Value("i", 0)
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(counter,)) as pool:
+        counter, pids = ctx.Value("i", 0), ctx.Array("i", jobs)
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(counter, pids))
+        futures = {}
+        try:
             futures = {pool.submit(_pool_task, r, str(out), progress): r for r in batch}
             for fut in as_completed(futures):
                 err = fut.exception()
                 report(futures[fut], None if err else fut.result(), err)
                 overall.update(1)
+        except KeyboardInterrupt:
+            _stop_pool(pool, pids)
+            overall.close()
+            _interrupted(out, sum(f.done() and not f.cancelled() and f.exception() is None for f in futures))
+        pool.shutdown(wait=True)
     else:
         for r in batch:
             try:
                 report(r, r.execute(out, 1 if progress else None), None)
             except Exception as err:  # keep the others; the failed one reruns next time
                 report(r, None, err)
+            except KeyboardInterrupt:
+                overall.close()
+                _interrupted(out, overall.n)
             overall.update(1)
     overall.close()
+
+
+def _stop_pool(pool: ProcessPoolExecutor, pids) -> None:
+    """Ctrl-C on the process pool: drop the queued runs, end the running ones (SIGTERM, then SIGKILL after
+    5 s), without waiting for anything else. A second Ctrl-C meanwhile is ignored, so it cannot leave the
+    driver hanging half-way; the runs' files are written atomically, their record last, so every record
+    on disk stays valid and the ended runs simply rerun on a resume."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        pool.shutdown(wait=False, cancel_futures=True)
+        alive = [p for p in pids[:] if p > 0]
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            for pid in alive:
+                try:
+                    os.kill(pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + 5.0
+            while alive and time.monotonic() < deadline:
+                alive = [p for p in alive if _running(p)]
+                if alive:
+                    time.sleep(0.05)
+            if not alive:
+                break
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _running(pid: int) -> bool:
+    """Whether a child process still runs (reaping it if it has ended)."""
+    try:
+        done, _ = os.waitpid(pid, os.WNOHANG)
+    except ChildProcessError:  # not our child, or reaped already
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+    return done == 0
+
+
+def _interrupted(out: Path, finished: int) -> None:
+    raise SystemExit(f"interrupted (Ctrl-C): {finished} run(s) of this phase finished and saved, the rest "
+                     f"cancelled or ended; every record in {Path(out) / 'runs'} is valid, so the same command "
+                     "resumes where it stopped")
 
 
 # ------------------------------------------------------------------------------------------ Ray

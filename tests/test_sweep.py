@@ -85,6 +85,109 @@ def test_bad_backend_and_jobs(tmp_path):
         sweep.execute([SquareRun(1)], tmp_path, jobs=0)
 
 
+SLEEP_RUN = """
+import os, sys, time
+from dataclasses import dataclass
+from pathlib import Path
+
+from benchmarks import sweep
+from benchmarks.common import write_json, write_text
+
+
+@dataclass(frozen=True)
+class SleepRun:
+    n: int
+
+    @property
+    def name(self):
+        return f"sleep{self.n}"
+
+    def config(self):
+        return {"n": self.n}
+
+    def outputs(self):
+        return {"txt": f"{self.name}.txt"}
+
+    def execute(self, out, progress=None):
+        runs = Path(out) / "runs"
+        runs.mkdir(parents=True, exist_ok=True)
+        (runs / f"{self.name}.started").write_text(str(os.getpid()))
+        time.sleep(0.5 if self.n == 0 else 30.0)  # run 0 ends at once, the others take long
+        write_text(runs / f"{self.name}.txt", str(self.n))
+        record = {"complete": True, "config": self.config(), "code": sweep.code_fingerprint()}
+        write_json(runs / f"{self.name}.json", record)
+        return record
+
+
+if __name__ == "__main__":
+    sweep.execute([SleepRun(n) for n in range(6)], Path(sys.argv[1]), jobs=2, progress=False)
+"""
+
+
+def _interrupt_pool_sweep(tmp_path, signals: int):
+    """A process-pool sweep of 6 runs, 2 at a time, in a process group of its own; once run 0 has ended
+    and two long runs are running, SIGINT to the whole group (as a terminal's Ctrl-C), ``signals`` times."""
+    import signal
+    import subprocess
+    import time
+
+    (tmp_path / "sleeprun.py").write_text(SLEEP_RUN)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]), str(tmp_path)])}
+    proc = subprocess.Popen([sys.executable, "sleeprun.py", str(out)], cwd=tmp_path, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    runs = out / "runs"
+    deadline = time.monotonic() + 120
+    while not ((runs / "sleep0.json").exists() and len(list(runs.glob("*.started"))) >= 3):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(0.5)
+    workers = {int(p.read_text()) for p in runs.glob("*.started")}
+    for _ in range(signals):
+        os.killpg(proc.pid, signal.SIGINT)
+        time.sleep(0.2)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=20)  # the long runs would take 30 s each, the queued ones 60 s more
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise AssertionError("the sweep did not stop within 20 s of Ctrl-C")
+    return out, proc.returncode, err, time.monotonic() - t0, workers
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("signals", [1, 2])
+def test_ctrl_c_stops_a_process_pool_sweep_and_it_resumes(tmp_path, signals):
+    """Ctrl-C (once, or twice) cancels the queued runs and ends the running ones within seconds; the records
+    on disk stay valid and the same command reruns exactly the runs that had not finished."""
+    import importlib
+    import time
+
+    out, code, err, took, workers = _interrupt_pool_sweep(tmp_path, signals)
+    assert code != 0 and "interrupted (Ctrl-C)" in err and "resumes" in err, err[-2000:]
+    runs = out / "runs"
+    started = sorted(p.stem for p in runs.glob("*.started"))
+    assert started == ["sleep0", "sleep1", "sleep2"]  # no queued run started after the Ctrl-C
+    assert sorted(p.name for p in runs.glob("*.json")) == ["sleep0.json"]
+    time.sleep(1.0)
+    assert not [pid for pid in workers if _alive(pid)], "a worker outlived the Ctrl-C"
+    sys.path.insert(0, str(tmp_path))
+    try:
+        sleeprun = importlib.import_module("sleeprun")
+        todo = [r for r in (sleeprun.SleepRun(n) for n in range(6)) if sweep.load_record(r, out) is None]
+    finally:
+        sys.path.remove(str(tmp_path))
+        sys.modules.pop("sleeprun", None)
+    assert [r.n for r in todo] == [1, 2, 3, 4, 5]  # resume: run 0 is kept, everything else reruns
+
+
 ray = pytest.importorskip("ray", reason="the Ray backend needs the cluster extra")
 
 

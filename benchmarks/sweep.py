@@ -27,6 +27,7 @@ can run before numpy loads.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import json
@@ -65,17 +66,192 @@ class Run(Protocol):
         screen line of a per-run progress bar, or None for none."""
 
 
-def code_fingerprint() -> dict[str, dict[str, str]]:
-    """Where the agent's and the env's code was imported from, and a SHA-256 over all their .py files
-    (subpackages included): the resume check and the figures' warning when runs mix code versions."""
-    out = {}
+#: library versions that change a run's numbers, as (distribution, how much of the version counts):
+#: MuJoCo exactly (4.2.0 parts RobotinoBox-v1's stored trajectory from 4.0.1's at a wall contact, README);
+#: numpy and Gymnasium by feature release (numpy may change a Generator's streams there, NEP 19; Gymnasium
+#: changed its wrappers' semantics at 1.0). numba is left out: the tests assert that the compiled eSMC
+#: plans what the numpy reference plans. A run adds its own (``run.libraries()``: SB3 and torch).
+RESULT_LIBRARIES: tuple[tuple[str, str], ...] = (("mujoco", "exact"), ("numpy", "minor"), ("gymnasium", "minor"))
+#: bump when what the fingerprint covers changes: records of an earlier version count as other code
+#: (``--replot`` draws them with a warning, a resume reruns them). 1 (no "fingerprint" key): every .py
+#: of esmc_agent and robotino_env. 2: the modules a simulated run imports, the model files, the libraries.
+FINGERPRINT_VERSION = 2
+_HASH_CACHE: dict[tuple, str] = {}
+
+
+def code_fingerprint(run: Run | None = None) -> dict[str, dict[str, Any]]:
+    """What a simulated run's numbers depend on besides its config: {part: {"path", "sha256", ...}} for
+
+    - each of :data:`CODE_PACKAGES`: a SHA-256 over the package's modules that a simulated run imports
+      (:func:`simulated_modules`: from the package's ``__init__`` and from the modules ``benchmarks``
+      imports, following every import statement, also those inside functions); a module nothing of that
+      imports (a real-robot client, a server) is left out, so changing it reruns nothing;
+    - ``model``: the MJCF scene the run's env loads (``run.model_xml()``, a user's ``xml_file``; default
+      the bundled ``assets/robotino/scene.xml``) with every file it names (includes, meshes, textures);
+    - ``libraries``: the versions of :data:`RESULT_LIBRARIES` and of ``run.libraries()``;
+    - ``fingerprint``: :data:`FINGERPRINT_VERSION`.
+
+    The resume check compares the hashes (:func:`code_hashes`), not the paths."""
+    out: dict[str, dict[str, Any]] = {}
     for name in CODE_PACKAGES:
         root = Path(importlib.import_module(name).__file__).parent
-        h = hashlib.sha256()
-        for f in sorted(root.rglob("*.py")):
-            h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
-        out[name] = {"path": str(root), "sha256": h.hexdigest()[:16]}
+        files = simulated_modules(name)
+        out[name] = {"path": str(root), "sha256": _hash_files(root, files)}
+    xml = getattr(run, "model_xml", lambda: None)() if run is not None else None
+    out["model"] = model_fingerprint(xml)
+    libs = dict(RESULT_LIBRARIES)
+    libs.update(dict(getattr(run, "libraries", lambda: ())()) if run is not None else {})
+    versions = {lib: _version(lib, part) for lib, part in sorted(libs.items())}
+    out["libraries"] = {"path": "", "versions": versions,
+                        "sha256": hashlib.sha256(json.dumps(versions, sort_keys=True).encode()).hexdigest()[:16]}
+    out["fingerprint"] = {"path": "", "sha256": str(FINGERPRINT_VERSION)}
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _version(dist: str, part: str) -> str:
+    """The installed version (read once per process), whole or as major.minor."""
+    from importlib import metadata
+
+    try:
+        v = metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+    return v if part == "exact" else ".".join(v.split(".")[:2])
+
+
+def _hash_files(root: Path, files: Iterable[Path]) -> str:
+    """SHA-256 (16 hex digits) over the files' paths relative to ``root`` and their bytes (cached by size
+    and modification time)."""
+    files = sorted(set(files))
+    key = tuple((str(f), *(lambda st: (st.st_size, st.st_mtime_ns))(f.stat())) if f.exists() else (str(f), -1, -1)
+                for f in files) + (str(root),)
+    if key not in _HASH_CACHE:
+        h = hashlib.sha256()
+        for f in files:
+            rel = os.path.relpath(f, root).replace(os.sep, "/")
+            h.update(rel.encode() + b"\0" + (f.read_bytes() if f.exists() else b"<missing>") + b"\0")
+        _HASH_CACHE[key] = h.hexdigest()[:16]
+    return _HASH_CACHE[key]
+
+
+def _imports_of(path: Path, module: str, is_package: bool) -> set[str]:
+    """The absolute names of the modules that the file's import statements name (anywhere in the file)."""
+    import ast
+
+    names: set[str] = set()
+    base = module.split(".") if is_package else module.split(".")[:-1]
+    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parent = base[: len(base) - node.level + 1]
+                mod = ".".join(parent + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            names.add(mod)
+            names.update(f"{mod}.{a.name}" for a in node.names)  # "from pkg import submodule"
+    return names
+
+
+def _module_file(root: Path, package: str, module: str) -> Path | None:
+    parts = module.split(".")
+    if parts[0] != package:
+        return None
+    rel = root.joinpath(*parts[1:])
+    for f in (rel / "__init__.py", rel.with_suffix(".py")):
+        if f.is_file():
+            return f
+    return None
+
+
+def simulated_modules(package: str, entry: Path | None = None) -> list[Path]:
+    """The package's .py files that a simulated run imports: from ``<package>/__init__.py`` and from the
+    modules of the package that ``benchmarks`` (``entry``: a folder of .py files) imports, the closure
+    over every import statement (inside functions too; with each module its parent packages)."""
+    root = Path(importlib.import_module(package).__file__).parent
+    entry = Path(__file__).resolve().parent if entry is None else entry
+    stamp = tuple((str(f), f.stat().st_size, f.stat().st_mtime_ns) for d in (root, entry) for f in sorted(d.rglob("*.py")))
+    if _MODULES_CACHE.get(package, (None,))[0] != stamp:
+        _MODULES_CACHE[package] = (stamp, _closure(package, root, entry))
+    return list(_MODULES_CACHE[package][1])
+
+
+_MODULES_CACHE: dict[str, tuple[tuple, list[Path]]] = {}  # package -> (the files' stamp, its modules)
+
+
+def _closure(package: str, root: Path, entry: Path) -> list[Path]:
+    wanted = {package}
+    for f in sorted(entry.rglob("*.py")):
+        wanted |= {m for m in _imports_of(f, "benchmarks._", False) if m.split(".")[0] == package}
+    seen: dict[str, Path] = {}
+    todo = list(wanted)
+    while todo:
+        mod = todo.pop()
+        f = _module_file(root, package, mod)
+        if f is None or mod in seen:
+            continue
+        seen[mod] = f
+        parts = mod.split(".")
+        todo += [".".join(parts[:i]) for i in range(1, len(parts))]  # importing a.b.c imports a and a.b
+        todo += [m for m in _imports_of(f, mod, f.name == "__init__.py") if m.split(".")[0] == package]
+    return sorted(set(seen.values()))
+
+
+def model_files(xml_file: str | os.PathLike | None = None) -> list[Path]:
+    """The MJCF scene (default: the bundled ``assets/robotino/scene.xml``) and every file it names, also
+    through its includes: ``<include file>`` relative to the including file's folder, assets (``file`` of
+    a mesh, texture, hfield, skin) relative to the compiler's ``meshdir`` / ``texturedir`` / ``assetdir``,
+    as MuJoCo resolves them."""
+    import xml.etree.ElementTree as ET
+
+    if xml_file is None:
+        from robotino_env.assets_path import asset_path
+
+        xml_file = asset_path("robotino", "scene.xml")
+    top = Path(xml_file).resolve()
+    found: list[Path] = []
+    dirs = {"mesh": top.parent, "texture": top.parent, "hfield": top.parent, "skin": top.parent}
+    todo = [top]
+    while todo:
+        f = todo.pop(0)
+        if f in found:
+            continue
+        found.append(f)
+        if not f.is_file():
+            continue
+        try:
+            tree = ET.parse(f)
+        except ET.ParseError:
+            continue
+        for comp in tree.iter("compiler"):
+            for attr, kinds in (("assetdir", ("mesh", "texture", "hfield", "skin")), ("meshdir", ("mesh", "hfield", "skin")),
+                                ("texturedir", ("texture",))):
+                if comp.get(attr):
+                    for k in kinds:
+                        dirs[k] = top.parent / comp.get(attr)
+        for el in tree.iter():
+            name = el.get("file")
+            if not name:
+                continue
+            if el.tag == "include":
+                todo.append((f.parent / name).resolve())
+            elif el.tag in dirs:
+                found.append((dirs[el.tag] / name).resolve())
+            else:
+                found.append((top.parent / name).resolve())
+        for el in tree.iter("texture"):  # a cube map's six files
+            for attr in ("fileright", "fileleft", "fileup", "filedown", "filefront", "fileback"):
+                if el.get(attr):
+                    found.append((dirs["texture"] / el.get(attr)).resolve())
+    return list(dict.fromkeys(found))
+
+
+def model_fingerprint(xml_file: str | os.PathLike | None = None) -> dict[str, Any]:
+    """{"path": the scene, "files": how many, "sha256": over the scene and the files it names}."""
+    files = model_files(xml_file)
+    return {"path": str(files[0]), "files": len(files), "sha256": _hash_files(files[0].parent, files)}
 
 
 def code_hashes(code: dict[str, dict[str, str]] | None) -> dict[str, str | None]:
@@ -90,9 +266,9 @@ def code_versions(fingerprints: Iterable[dict[str, dict[str, str]] | None]) -> l
     return [json.loads(k) for k in sorted(keys)]
 
 
-def same_code(record: dict[str, Any], code: dict[str, dict[str, str]] | None = None) -> bool:
-    """Whether a record was made by the code imported now (or by ``code``)."""
-    code = code_fingerprint() if code is None else code
+def same_code(record: dict[str, Any], code: dict[str, dict[str, str]] | None = None, run: Run | None = None) -> bool:
+    """Whether a record was made by the code, model and libraries of now (``code_fingerprint(run)``, or ``code``)."""
+    code = code_fingerprint(run) if code is None else code
     return code_hashes(record.get("code")) == code_hashes(code)
 
 
@@ -118,7 +294,7 @@ def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = No
         return None
     if not record.get("complete") or (check_config and record.get("config") != run.config()):
         return None
-    if data_only is None and not same_code(record, code):
+    if data_only is None and not same_code(record, code, run):
         return None
     runs = Path(out) / "runs"
     need = run.outputs() if data_only is None else {k: v for k, v in run.outputs().items() if k in data_only}
@@ -185,8 +361,7 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
         raise ValueError(f"jobs must be at least 1, got {jobs}")
     out = Path(out)
     runs = list(dict.fromkeys(runs))
-    code = code_fingerprint()
-    todo = [r for r in runs if load_record(r, out, code) is None]
+    todo = [r for r in runs if load_record(r, out) is None]
     print(f"{len(runs)} runs: {len(runs) - len(todo)} complete (skipped), {len(todo)} to run, "
           f"{jobs} job(s), backend {backend}; output in {out}", flush=True)
     spent: dict[str, float] = {}
@@ -406,7 +581,6 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
         overall = tqdm(total=len(batch), desc="runs (ray)", unit="run", disable=not progress or None, position=0)
         bars: dict[str, Any] = {}
         slots: dict[str, int] = {}
-        code = code_fingerprint()
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=2.0 if show else None)
             if show:  # a bar per running run, from what the tasks reported
@@ -431,10 +605,11 @@ def _execute_ray(batch: list[Run], out: Path, jobs: int, address: str | None, pr
             else:
                 record = files.pop(f"{r.name}.json")
                 parsed = json.loads(record)
-                if not same_code(parsed, code):  # a node with other code installed
+                code = code_fingerprint(r)
+                if not same_code(parsed, code):  # a node with other code (or MuJoCo, or model files) installed
                     report(r, None, RuntimeError(f"its worker ran other code ({code_hashes(parsed.get('code'))}) "
                                                  f"than the driver ({code_hashes(code)}); install the same "
-                                                 "checkout on every node"))
+                                                 "checkout and library versions on every node"))
                     overall.update(1)
                     continue
                 for name, data in files.items():

@@ -265,6 +265,24 @@ def test_published_v1_data_is_complete():
     assert not list((folder / "runs").glob("*.zip"))
 
 
+def test_published_v1_records_of_fingerprint_version_1_still_replot(capsys):
+    """The migration: records made before the fingerprint saw the model and the libraries (their ``code``
+    holds the two packages only) load for ``--replot``, each counted as made by other code (a rerun would
+    run it again)."""
+    from benchmarks.compare.cli import load_records
+    from benchmarks.compare.runs import run_specs
+
+    folder = ROOT / "assets" / "data" / "compare-v1"
+    args = compare.parse_args(["--replot", "--out", str(folder)])
+    specs = run_specs(args, must_exist=False)
+    records = load_records(specs, folder, data_only=True)
+    assert len(records) == len(specs) == json.loads((folder / "summary.json").read_text())["runs"]
+    assert all(set(r["code"]) == {"esmc_agent", "robotino_env"} for r in records.values())
+    assert f"{len(records)} of {len(records)} differ" in capsys.readouterr().out
+    run = specs[0]
+    assert sweep.load_record(run, folder) is None and not sweep.same_code(records[run], run=run)
+
+
 def test_runs_of_one_code_from_two_checkouts_count_as_one_version(quick_run, tmp_path):
     """A record names its code by path and hash; runs made in two clones of the same commit (other
     paths, same hashes) are one code version in the summary and not "made by other code"."""
@@ -280,3 +298,36 @@ def test_runs_of_one_code_from_two_checkouts_count_as_one_version(quick_run, tmp
     summary = compare.main(["--replot", "--out", str(out)])
     assert len(summary["code"]) == 1
     assert "made by other code" not in (out / "results.md").read_text()
+
+
+def test_the_fingerprint_of_a_comparison_run_names_its_scene_and_its_learners_libraries(tmp_path):
+    import shutil
+
+    from robotino_env.assets_path import asset_path
+
+    shutil.copytree(asset_path("robotino"), tmp_path / "model")
+    mine = str(tmp_path / "model" / "scene.xml")
+    kw = json.dumps({"xml_file": mine})
+    esmc = compare.CompareRun("RobotinoBox-v1", "esmc", "plain", "paper", 0, 64, 16, (64,), 1, 8, 3, kw)
+    ppo = compare.CompareRun("RobotinoBox-v1", "ppo", "plain", "zoo", 0, 64, 16, (64,), 1, 8, 3)
+    a, b = sweep.code_fingerprint(esmc), sweep.code_fingerprint(ppo)
+    assert a["model"]["path"] == mine and b["model"]["path"].endswith("assets/robotino/scene.xml")
+    assert a["model"]["sha256"] == b["model"]["sha256"]  # the same bytes in both scenes
+    assert set(a["libraries"]["versions"]) == {"mujoco", "numpy", "gymnasium"}
+    assert set(b["libraries"]["versions"]) == {"mujoco", "numpy", "gymnasium", "stable-baselines3", "torch"}
+    assert a["esmc_agent"] == b["esmc_agent"] and a["robotino_env"] == b["robotino_env"]
+
+
+def test_replot_warns_where_a_record_was_made_with_other_model_files(quick_run, tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(quick_run[0], out)
+    path = out / "runs" / f"{_name('random', 'plain', 'none', 0, BUDGET)}.json"
+    record = json.loads(path.read_text())
+    record["code"]["model"]["sha256"] = "0" * 16
+    path.write_text(json.dumps(record))
+    compare.main(["--replot", "--out", str(out)])
+    said = capsys.readouterr().out
+    assert "WARNING: the runs were made by 2 version(s)" in said and "1 of" in said
+    assert "1 of the" in (out / "results.md").read_text()

@@ -60,22 +60,89 @@ def test_resume_needs_same_config_same_code_and_every_file(tmp_path, capsys):
     assert "0 complete (skipped), 2 to run" in capsys.readouterr().out
 
 
-def test_code_fingerprint_covers_subpackages(tmp_path, monkeypatch):
+def test_code_fingerprint_covers_the_modules_a_run_imports_and_no_other(tmp_path, monkeypatch):
     pkg = tmp_path / "fakepkg"
     (pkg / "sub").mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("from .sub import kernels\n\ndef lazy():\n    from . import late\n")
     (pkg / "sub" / "__init__.py").write_text("")
     (pkg / "sub" / "kernels.py").write_text("X = 1\n")
+    (pkg / "late.py").write_text("Y = 1\n")  # imported inside a function only: still counts
+    (pkg / "twin.py").write_text("import fakepkg\nZ = 1\n")  # a REST client no simulated run imports
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(sweep, "CODE_PACKAGES", ("fakepkg",))
+    assert [p.relative_to(pkg).as_posix() for p in sweep.simulated_modules("fakepkg")] == [
+        "__init__.py", "late.py", "sub/__init__.py", "sub/kernels.py"]
     before = sweep.code_fingerprint()["fakepkg"]["sha256"]
-    (pkg / "sub" / "kernels.py").write_text("X = 2\n")  # a change in a subpackage (as esmc_agent/compiled/)
-    assert sweep.code_fingerprint()["fakepkg"]["sha256"] != before
-    (pkg / "sub" / "kernels.py").write_text("X = 1\n")
+    for f, text in [("sub/kernels.py", "X = 2\n"), ("late.py", "Y = 2\n")]:  # a change in a subpackage (as
+        (pkg / f).write_text(text)                                           # esmc_agent/compiled/), a lazy import
+        assert sweep.code_fingerprint()["fakepkg"]["sha256"] != before, f
+        (pkg / f).write_text(text.replace("2", "1"))
+    assert sweep.code_fingerprint()["fakepkg"]["sha256"] == before
+    (pkg / "twin.py").write_text("import fakepkg\nZ = 2  # the real robot's client changed\n")
+    (pkg / "server.py").write_text("S = 1\n")  # a new module nothing imports
     assert sweep.code_fingerprint()["fakepkg"]["sha256"] == before
     monkeypatch.undo()
     fp = sweep.code_fingerprint()
-    assert set(fp) == {"esmc_agent", "robotino_env"} and all(len(v["sha256"]) == 16 for v in fp.values())
+    assert set(fp) == {"esmc_agent", "robotino_env", "model", "libraries", "fingerprint"}
+    assert all(len(fp[k]["sha256"]) == 16 for k in ("esmc_agent", "robotino_env", "model", "libraries"))
+    names = {p.name for p in sweep.simulated_modules("robotino_env")}
+    assert {"__init__.py", "robotino_box.py", "wrappers.py", "drive.py"} <= names  # (wrappers: via benchmarks)
+
+
+@dataclass(frozen=True)
+class ModelRun(SquareRun):
+    """SquareRun on a scene of its own, as a comparison run with ``--env-kwargs '{"xml_file": ...}'``."""
+
+    xml: str = ""
+
+    def model_xml(self):
+        return self.xml or None
+
+    def execute(self, out: Path, progress=None) -> dict:
+        record = super().execute(out, progress)
+        record["code"] = sweep.code_fingerprint(self)
+        write_json(Path(out) / "runs" / f"{self.name}.json", record)
+        return record
+
+
+def test_resume_sees_the_model_files_and_mujocos_version(tmp_path, monkeypatch, capsys):
+    """A changed floor friction in a user's scene, a changed included robot file or another MuJoCo release
+    reruns the run; so does a record of fingerprint version 1 (before this check), which a replot still reads."""
+    import shutil
+
+    from robotino_env.assets_path import asset_path
+
+    scene_dir = tmp_path / "model"
+    shutil.copytree(asset_path("robotino"), scene_dir)
+    scene = scene_dir / "scene.xml"
+    assert [p.name for p in sweep.model_files(scene)] == ["scene.xml", "robotino.xml"]
+    assert [p.name for p in sweep.model_files()] == ["scene.xml", "robotino.xml"]  # the bundled scene
+    run = ModelRun(7, xml=str(scene))
+    out = tmp_path / "out"
+    sweep.execute([run], out, progress=False)
+    assert sweep.load_record(run, out) is not None
+    rec = json.loads((out / "runs" / "square7.json").read_text())
+    assert rec["code"]["model"]["path"] == str(scene.resolve()) and rec["code"]["model"]["files"] == 2
+    text = scene.read_text()
+    assert 'friction="0.5 0.005' in text
+    scene.write_text(text.replace('friction="0.5 0.005', 'friction="0.8 0.005', 1))  # another floor
+    assert sweep.load_record(run, out) is None
+    scene.write_text(text)
+    assert sweep.load_record(run, out) is not None
+    robot = scene_dir / "robotino.xml"
+    robot.write_text(robot.read_text().replace("</mujoco>", "<!-- retuned -->\n</mujoco>"))
+    assert sweep.load_record(run, out) is None  # a file the scene includes
+    sweep.execute([run], out, progress=False)
+    assert "0 complete (skipped), 1 to run" in capsys.readouterr().out
+    assert sweep.load_record(run, out) is not None
+    real = sweep._version
+    monkeypatch.setattr(sweep, "_version", lambda d, part: "4.2.0" if d == "mujoco" else real(d, part))
+    assert sweep.load_record(run, out) is None  # another MuJoCo release
+    monkeypatch.undo()
+    old = {k: v for k, v in rec["code"].items() if k in ("esmc_agent", "robotino_env")}  # version 1's record
+    (out / "runs" / "square7.json").write_text(json.dumps({**rec, "code": old}))
+    assert sweep.load_record(run, out) is None
+    assert sweep.load_record(run, out, data_only=("txt",)) is not None  # --replot still draws it
 
 
 def test_bad_backend_and_jobs(tmp_path):

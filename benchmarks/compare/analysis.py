@@ -141,6 +141,7 @@ def summarise(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -> d
             "runs": len(records), "versions": library_versions(),
             "run_versions": [json.loads(v) for v in sorted(versions)], "code": [codes[k] for k in sorted(codes)],
             "code_now": sweep.code_fingerprint(),
+            "runs_other_code": sum(not sweep.same_code(r, run=run) for run, r in records.items()),
             "groups": out_groups, "comparisons": compare_groups(out_groups, reps)}
 
 

@@ -172,24 +172,25 @@ def load_records(specs: list[CompareRun], out: Path, data_only: bool = False) ->
         whatever config today's files would give them, and whether or not their models are there (the
         repository keeps the data, not the models); a warning says where code or config differ.
     """
-    code = sweep.code_fingerprint()
-    records, other_config = {}, []
+    records, other_config, other_code = {}, [], []
     for run in specs:
-        rec = sweep.load_record(run, out, code, data_only=("csv",) if data_only else None,
-                                check_config=not data_only)
+        rec = sweep.load_record(run, out, data_only=("csv",) if data_only else None, check_config=not data_only)
         if rec is not None:
             rec["curve"] = read_csv(out / "runs" / run.outputs()["csv"])
             records[run] = rec
             if rec["config"] != run.config():
                 other_config.append(run.name)
+            if data_only and not sweep.same_code(rec, run=run):
+                other_code.append(run.name)
     if data_only and other_config:
         print(f"WARNING: {len(other_config)} run(s) were made with another config than today's files give "
               f"(e.g. {other_config[0]}: hyperparameters or agent defaults changed since); shown as they were made")
     codes = sweep.code_versions(rec.get("code") for rec in records.values())
-    now = sweep.code_hashes(code)
-    if data_only and (len(codes) > 1 or (codes and now not in codes)):
-        print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env, "
-              f"{'none of them' if now not in codes else 'not all of them'} the code now (see 'code' in runs/*.json)")
+    if data_only and (len(codes) > 1 or other_code):
+        print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env, the model "
+              f"files and the result-changing libraries; {len(other_code)} of {len(records)} differ from "
+              f"{'what a run' if other_code else 'nothing a run'} would use now (see 'code' in runs/*.json; records "
+              "from before fingerprint version 2 always do)")
     return records
 
 

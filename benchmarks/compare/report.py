@@ -101,11 +101,14 @@ def results_markdown(s: dict[str, Any]) -> str:
               "`sweep.json` (the settings `--replot` reuses).", "", "## Versions", ""]
     lines += [f"- {k}: {v}" for k, v in s["versions"].items()]
     hashes = [sweep.code_hashes(c) for c in s["code"]]
-    now = sweep.code_hashes(s["code_now"])
-    lines += ["", "Code (SHA-256 of esmc_agent, robotino_env) of the runs: "
+    other = s.get("runs_other_code")
+    if other is None:  # a summary written before fingerprint version 2
+        other = 0 if hashes == [sweep.code_hashes(s["code_now"])] else s["runs"]
+    lines += ["", "Made by (SHA-256 of the modules of esmc_agent and robotino_env a simulated run imports, of the "
+              "model files, of the result-changing library versions; `code` in runs/*.json): "
               + "; ".join(", ".join(f"{k} {v}" for k, v in h.items()) for h in hashes)
-              + ("" if hashes == [now] else f". The code now: {', '.join(f'{k} {v}' for k, v in now.items())} "
-                 "(these numbers were made by other code; a run now would rerun them).")]
+              + ("." if not other else f". {other} of the {s['runs']} runs were made by other code, model files or "
+                 "libraries than a run now would use (a run now would rerun them).")]
     if len(s["run_versions"]) > 1 or s["run_versions"][0] != s["versions"]:
         lines += ["", f"Note: the runs were made with {len(s['run_versions'])} set(s) of library versions; see runs/*.json."]
     return "\n".join(lines) + "\n"

@@ -106,6 +106,16 @@ class CompareRun:
         with open(Path(out) / "runs" / self.outputs()["csv"]) as f:
             return sum(1 for _ in f) - 1 == self.steps // self.bin
 
+    def model_xml(self) -> str | None:
+        """The MJCF scene its env loads: a user's ``xml_file`` in ``env_kwargs``, or None for the bundled
+        one (the resume fingerprint hashes it and the files it names)."""
+        return json.loads(self.env_kwargs).get("xml_file")
+
+    def libraries(self) -> tuple[tuple[str, str], ...]:
+        """Libraries whose version changes this run's numbers beyond ``sweep.RESULT_LIBRARIES``: for SB3
+        agents stable-baselines3 (exactly: a bug fix changes the learner) and torch (by feature release)."""
+        return (("stable-baselines3", "exact"), ("torch", "minor")) if self.agent in SB3_ALGOS else ()
+
     def execute(self, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
         return run_one(self, out, progress)
 
@@ -270,7 +280,7 @@ def run_one(run: CompareRun, out: Path | str, progress: int | Callable[[int, int
 
     _write_csv(runs / run.outputs()["csv"], metrics.bins(run.bin))
     record = {
-        "complete": True, "name": run.name, "config": run.config(), "code": sweep.code_fingerprint(),
+        "complete": True, "name": run.name, "config": run.config(), "code": sweep.code_fingerprint(run),
         "n_envs": n_envs, "eval": ev, "extra": extra,
         "wall_time_s": {"warmup": warmup, "learn": t_learn, "save": save_s, "eval": t_eval,
                         "total": t_learn + save_s + t_eval},
@@ -336,11 +346,11 @@ def evaluate_saved(args: CompareArgs, specs: list[CompareRun], out: Path, episod
     code = sweep.code_fingerprint()
     results, same, differ, missing, other_code = {}, 0, [], [], []
     for run in tqdm(specs, desc="evaluate", unit="run", disable=not args.progress or None):
-        record = sweep.load_record(run, out, code, data_only=tuple(run.outputs()))  # the models; any code
+        record = sweep.load_record(run, out, data_only=tuple(run.outputs()))  # the models; any code
         if record is None:
             missing.append(run.name)
             continue
-        if not sweep.same_code(record, code):
+        if not sweep.same_code(record, run=run):
             other_code.append(run.name)
         results[run.name] = {}
         for c in run.eval_at:

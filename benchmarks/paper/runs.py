@@ -218,7 +218,7 @@ def run_base(run: BaseRun, out: str, progress: int | Callable[[int, int], None] 
         atomic_write(f["agent"], lambda p: agent.save(str(p)))
     record = {
         "complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
-        "code": sweep.code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.steps / wall, "channel_names": list(agent.channel_names),
+        "code": sweep.code_fingerprint(run), "wall_time_s": wall, "epochs_per_s": run.steps / wall, "channel_names": list(agent.channel_names),
         "action_names": list(agent.action_names), "arena_size": list(env.unwrapped.arena_size),
         "memory_sizes": agent.memory_sizes().tolist(),
         "final_correlations": {k: agent.correlations(seq).tolist() for k, seq in SAVED_SEQUENCES.items()},
@@ -300,7 +300,7 @@ def run_failure(run: FailureRun, out: str, progress: int | Callable[[int, int], 
     write_csv(f["trace"], {n: tr[:, i] for i, n in enumerate(names)}, ("epoch",))
     record_json = {
         "complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
-        "code": sweep.code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.after_steps / wall, "start": start, "start_pose": pose,
+        "code": sweep.code_fingerprint(run), "wall_time_s": wall, "epochs_per_s": run.after_steps / wall, "start": start, "start_pose": pose,
         "trained_epochs": n0, "memory_sizes": agent.memory_sizes().tolist(),
         "files": {k: p.name for k, p in f.items()},
     }

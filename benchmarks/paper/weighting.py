@@ -153,6 +153,10 @@ class WeightingRun:
                "distractor_distribution": "uniform" if self.cell.distractors else None}
         return _plain(cfg)
 
+    def model_xml(self) -> str | None:
+        """The MJCF scene of the cell's env (None: the bundled one), for the resume fingerprint."""
+        return dict(self.cell.env_kwargs).get("xml_file")
+
     def execute(self, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
         return run_weighting(self, Path(out), progress)
 
@@ -198,7 +202,7 @@ def run_weighting(run: WeightingRun, out: Path, progress: int | Callable[[int, i
                                       "n_similar": log["n_similar"]}, ("epoch", "action", "collision", "n_similar"))
     n = run.steps // run.bins
     record = {"complete": True, "name": run.name, "config": run.config(), "versions": library_versions(),
-              "code": sweep.code_fingerprint(), "wall_time_s": wall, "epochs_per_s": run.steps / wall,
+              "code": sweep.code_fingerprint(run), "wall_time_s": wall, "epochs_per_s": run.steps / wall,
               "bins": {k: v[: n * run.bins].reshape(n, run.bins).mean(axis=1).tolist() for k, v in q.items()},
               "files": {"csv": f"{run.name}.csv"}}
     write_json(d / f"{run.name}.json", record)

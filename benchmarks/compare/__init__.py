@@ -38,8 +38,10 @@ Output in ``--out`` (default ``results/compare``; ``results/compare-quick`` with
 ``runs/<env>__<agent>__<input>__<hyperparams>__seed<s>__<budget>.csv`` (binned curves), ``.json`` (config,
 code hash, evaluation, wall times, versions; written last), ``.model<step>.zip`` (SB3 zip or eSMC zip),
 ``sweep.json`` (the analysis settings, reused by ``--replot``), ``summary.json``, ``results.md``,
-``curves.png``, ``profile.png``. A run whose files are complete, with the same config and the same code
-(SHA-256 of ``esmc_agent`` and ``robotino_env``), is skipped: an interrupted comparison resumes. Wall
+``curves.png``, ``profile.png``. A run whose files are complete, with the same config and the same
+fingerprint (the modules of ``esmc_agent`` and ``robotino_env`` a simulated run imports, the model
+files, the result-changing library versions: ``benchmarks.sweep.code_fingerprint``), is skipped: an
+interrupted comparison (Ctrl-C included) resumes. Wall
 times leave out the one-off warm-up (imports, the eSMC's numba compile), which is reported apart.
 
 Backends: ``--backend process`` (default) runs ``--jobs`` runs at a time in spawned processes with a

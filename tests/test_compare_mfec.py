@@ -1,0 +1,116 @@
+"""benchmarks.mfec: model-free episodic control (Blundell et al. 2016) with a windowed write-back, by hand
+on tiny envs: the windowed discounted returns, the episode's rest at its end, max into a stored key, the
+k-nearest estimate, the least recently used pair replaced, and a saved agent that acts as it did."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from benchmarks.mfec import EpisodicTable, MFECAgent, MFECConfig
+
+
+class ScriptEnv(gym.Env):
+    """obs = [t] before step t of an episode (t = 0, 1, ...), reward = rewards[episode][t]; the episode
+    terminates after its last reward. One action, so every step is written into the same table."""
+
+    action_space = spaces.Discrete(1)
+    observation_space = spaces.Box(0.0, 100.0, (1,), np.float64)
+
+    def __init__(self, rewards):
+        self.rewards, self.episode = rewards, -1
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.episode, self.t = self.episode + 1, 0
+        return np.array([0.0]), {}
+
+    def step(self, action):
+        r = self.rewards[self.episode % len(self.rewards)]
+        reward = float(r[self.t])
+        self.t += 1
+        return np.array([float(self.t)]), reward, self.t == len(r), False, {}
+
+
+def _values_by_obs(agent):
+    """{observation t: stored value} of table 0 (the projection is inverted on the 1-d keys)."""
+    table = agent.tables[0]
+    return {round(float(k[0] / agent.projection[0, 0]), 6): float(v) for k, v in zip(table.keys[: table.n],
+                                                                                     table.values[: table.n])}
+
+
+def test_windowed_returns_are_written_back_when_their_window_is_complete():
+    # horizon 3, gamma 0.5, rewards 1, 2, 3, 4, 5 in one episode of 5 steps:
+    #   R_0 = 1 + 0.5 * 2 + 0.25 * 3 = 2.75 (written after step 3), R_1 = 2 + 1.5 + 1 = 4.5 (after step 4)
+    agent = MFECAgent(ScriptEnv([[1, 2, 3, 4, 5]]), horizon=3, gamma=0.5, epsilon=0.0, dims=1, seed=0)
+    agent.learn(2)
+    assert agent.tables[0].n == 0  # no window complete yet
+    agent.learn(2)
+    assert _values_by_obs(agent) == {0.0: 2.75, 1.0: 4.5}  # a budget of 4 stops here: nothing more
+    # step 5 ends the episode: R_2 = 3 + 2 + 1.25 = 6.25 (a full window), then the rest cut at the end:
+    # R_3 = 4 + 0.5 * 5 = 6.5, R_4 = 5
+    agent.learn(1)
+    assert _values_by_obs(agent) == {0.0: 2.75, 1.0: 4.5, 2.0: 6.25, 3.0: 6.5, 4.0: 5.0}
+    assert len(agent.pending) == 0
+
+
+def test_a_stored_key_keeps_the_best_return():
+    # episodes of 2 steps on the same observations 0 and 1, rewards [1, 0], [3, 0], [2, 0]; horizon 2, gamma 0.5:
+    # obs 0 gets 1 + 0 = 1, then max(1, 3) = 3, then max(3, 2) = 3; obs 1 gets 0 each time; still 2 pairs
+    agent = MFECAgent(ScriptEnv([[1, 0], [3, 0], [2, 0]]), horizon=2, gamma=0.5, epsilon=0.0, dims=1, seed=0)
+    agent.learn(2)
+    assert _values_by_obs(agent) == {0.0: 1.0, 1.0: 0.0}
+    agent.learn(2)
+    assert _values_by_obs(agent) == {0.0: 3.0, 1.0: 0.0}
+    agent.learn(2)
+    assert _values_by_obs(agent) == {0.0: 3.0, 1.0: 0.0} and agent.tables[0].n == 2
+
+
+def test_estimate_is_the_stored_value_or_the_mean_of_the_k_nearest():
+    table = EpisodicTable(dims=2, capacity=10)
+    assert table.estimate(np.zeros(2), k=2, t=0) == float("inf")  # empty: try the action first
+    for key, value in [((0, 0), 1.0), ((1, 0), 2.0), ((0, 3), 4.0), ((5, 5), 8.0)]:
+        table.write(np.array(key, float), value, t=0)
+    assert table.estimate(np.array([1.0, 0.0]), k=2, t=1) == 2.0  # stored: its value, not a mean
+    # (0.9, 0.2): squared distances 0.85, 0.05, 7.65, 41.45 -> nearest two (1, 0) and (0, 0): (2 + 1) / 2
+    assert table.estimate(np.array([0.9, 0.2]), k=2, t=2) == pytest.approx(1.5)
+    # k = 3 adds (0, 3): (2 + 1 + 4) / 3; k larger than the table: the mean of all four
+    assert table.estimate(np.array([0.9, 0.2]), k=3, t=3) == pytest.approx(7 / 3)
+    assert table.estimate(np.array([0.9, 0.2]), k=11, t=4) == pytest.approx(15 / 4)
+
+
+def test_a_full_table_replaces_its_least_recently_used_pair():
+    table = EpisodicTable(dims=1, capacity=2)
+    table.write(np.array([0.0]), 1.0, t=1)
+    table.write(np.array([10.0]), 2.0, t=2)
+    table.estimate(np.array([0.1]), k=1, t=3)  # uses the pair at 0
+    table.write(np.array([20.0]), 3.0, t=4)  # full: replaces the pair at 10, used last at t = 2
+    assert sorted(table.keys[: table.n, 0].tolist()) == [0.0, 20.0] and table.n == 2
+
+
+def test_acting_is_greedy_untried_actions_first_and_seeded():
+    env = gym.make("CartPole-v1")
+    a = MFECAgent(env, seed=3).learn(300)
+    b = MFECAgent(gym.make("CartPole-v1"), seed=3).learn(300)
+    for ta, tb in zip(a.tables, b.tables):
+        np.testing.assert_array_equal(ta.arrays()["values"], tb.arrays()["values"])
+    assert sum(a.table_sizes()) == 300 - len(a.pending)  # every step but the waiting ones, CartPole's episodes
+    fresh = MFECAgent(gym.make("CartPole-v1"), seed=0, epsilon=0.0)
+    fresh.tables[0].write(fresh.key(np.zeros(4)), -1.0, t=0)
+    assert fresh.predict(np.zeros(4), deterministic=True)[0] == 1  # action 1 is untried (+inf)
+    fresh.tables[1].write(fresh.key(np.zeros(4)), -2.0, t=0)
+    assert fresh.predict(np.zeros(4), deterministic=True)[0] == 0
+
+
+def test_saved_agent_estimates_and_acts_as_it_did(tmp_path):
+    agent = MFECAgent(gym.make("CartPole-v1"), seed=1).learn(400)
+    agent.save(tmp_path / "mfec.zip")
+    loaded = MFECAgent.load(tmp_path / "mfec.zip", seed=5)
+    obs = np.array([0.01, -0.2, 0.03, 0.1])
+    np.testing.assert_array_equal(loaded.q_values(loaded.key(obs)), agent.q_values(agent.key(obs)))
+    assert loaded.predict(obs, deterministic=True)[0] == agent.predict(obs, deterministic=True)[0]
+    again = MFECAgent.load(tmp_path / "mfec.zip", seed=5)
+    draws = [loaded.predict(obs)[0] for _ in range(50)], [again.predict(obs)[0] for _ in range(50)]
+    assert draws[0] == draws[1]
+    with pytest.raises(ValueError, match="horizon"):
+        MFECConfig(horizon=0)

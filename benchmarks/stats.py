@@ -3,13 +3,15 @@
 - :func:`iqm`: the interquartile mean, the mean of the middle 50 % of the scores
   (``scipy.stats.trim_mean(x, 0.25)``; rliable's ``aggregate_iqm``).
 - :func:`stratified_bootstrap`: resample runs with replacement *within each task* (rliable's
-  ``StratifiedBootstrap``; one task here, so it is the plain bootstrap over seeds), and
+  ``StratifiedBootstrap``). With one task, as in every use here (one env), it *is* the plain
+  percentile bootstrap over seeds, which tends to give intervals too narrow at 5-10 seeds; and
   :func:`interval_estimate`: the statistic with its percentile confidence interval (rliable's
   ``get_interval_estimates(..., method="percentile")``).
 - :func:`curve_interval`: the same per point of a learning curve, resampling whole runs.
 - :func:`trailing_mean`, :func:`steps_to_threshold` (the first trailing window at or below a level)
-  and :func:`sustained_threshold` (the first step after which every trailing window stays there), and
-  :func:`area_under_curve` (the per-step mean of a binned curve up to a step): learning speed.
+  and :func:`sustained_threshold` (the first step after which every trailing window stays there), with
+  :func:`censored_median` for the runs that never got there, and :func:`area_under_curve` (the
+  per-step mean of a binned curve up to a step): learning speed.
 - :func:`paired_difference`: the mean of per-seed differences with a bootstrap interval over seeds.
 - :func:`probability_of_improvement`: rliable's P(X > Y) (the Mann-Whitney U statistic over all pairs
   of runs, ties half) with its stratified-bootstrap interval.
@@ -27,7 +29,7 @@ import numpy as np
 from scipy.stats import trim_mean
 
 __all__ = ["iqm", "stratified_bootstrap", "interval_estimate", "curve_interval", "trailing_mean",
-           "steps_to_threshold", "sustained_threshold", "area_under_curve", "paired_difference",
+           "steps_to_threshold", "sustained_threshold", "censored_median", "area_under_curve", "paired_difference",
            "probability_of_improvement", "performance_profile"]
 
 
@@ -159,6 +161,35 @@ def sustained_threshold(bin_ends: np.ndarray, bins: np.ndarray, window_bins: int
         return int(budget), False
     first_ok = 0 if above.size == 0 else above[-1] + 1
     return int(np.asarray(bin_ends)[window_bins - 1 + first_ok]), True
+
+
+def censored_median(values: np.ndarray, reached: np.ndarray, reps: int = 10_000, confidence: float = 0.95,
+                    seed: int = 0) -> tuple[float, float, float]:
+    """The median of a time-to-event over runs of which some never got there (right-censored at the
+    horizon: their time is only known to be beyond it), with a percentile bootstrap interval over runs.
+
+    A censored run counts as +inf, which is right for any order statistic: every censored time exceeds
+    every observed one (all observed times are within the horizon). The median is exact while more than
+    half the runs got there, +inf ("beyond the horizon") otherwise; the interval's ends are order
+    statistics of the resamples (no interpolation, so +inf stays +inf). An average over runs that puts
+    the censored ones at the horizon would be a lower bound that reads like a value.
+
+    :param values: per run, the step it got there (anything where it did not). :param reached: per run, bool.
+    :return: (median, low, high), +inf where beyond the horizon.
+    """
+    x = np.where(np.asarray(reached, bool), np.asarray(values, dtype=np.float64), np.inf)
+    if x.ndim != 1 or not x.size:
+        raise ValueError("values and reached must be non-empty 1-D arrays of equal length")
+    idx = np.random.default_rng(seed).integers(0, x.size, size=(reps, x.size))
+    dist = np.sort(x[idx], axis=1)
+    n = x.size
+    med = dist[:, (n - 1) // 2] if n % 2 else np.where(np.isinf(dist[:, n // 2]), np.inf,
+                                                       0.5 * (dist[:, n // 2 - 1] + dist[:, n // 2]))
+    s = np.sort(x)
+    mid = s[(n - 1) // 2] if n % 2 else (np.inf if np.isinf(s[n // 2]) else 0.5 * (s[n // 2 - 1] + s[n // 2]))
+    alpha = (1.0 - confidence) / 2.0
+    low, high = np.quantile(med, [alpha, 1.0 - alpha], method="inverted_cdf")
+    return float(mid), float(low), float(high)
 
 
 def area_under_curve(bins: np.ndarray, n_bins: int | None = None) -> np.ndarray | float:

@@ -14,7 +14,8 @@ from benchmarks import compare, sweep
 from benchmarks.compare.config import EVAL_MODES
 
 ROOT = Path(__file__).resolve().parents[1]
-GROUPS = [("esmc", "plain", "paper"), ("esmc-euclidean", "plain", "paper"), ("esmc-exact", "plain", "paper")] + [
+GROUPS = [("esmc", "plain", "paper"), ("esmc-euclidean", "plain", "paper"), ("esmc-exact", "plain", "paper"),
+          ("mfec", "plain", "paper")] + [
     (algo, inp, "zoo") for algo in ("ppo", "dqn") for inp in ("plain", "stack")  # quick: the zoo set only
 ] + [("random", "plain", "none")]
 QUICK = compare.QUICK
@@ -27,7 +28,7 @@ SMALL = ["--steps", "64", "--bin", "16", "--window", "32", "--checkpoints", "32"
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare") / "quick"
     proc = subprocess.run([sys.executable, "-m", "benchmarks.compare", "--quick", "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)  # a loaded 2-core machine: 8 min seen
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out, proc.stdout
 
@@ -40,9 +41,10 @@ def test_quick_writes_tables_figures_runs_models_and_settings(quick_run):
     out, stdout = quick_run
     md = (out / "results.md").read_text()
     for agent, inp, hp in GROUPS:
-        # a row in each checkpoint's table and in the learning-speed table
-        assert sum(line.startswith(f"| {agent} | {inp} | {hp} |") for line in md.splitlines()) == 3, (agent, inp, hp)
-    for head in (f"## Checkpoint {CP} steps", f"## Checkpoint {BUDGET} steps", "sustained", "## eSMC against every other row"):
+        # a row in each checkpoint's table, in the learning-speed table (one horizon: the budget) and the cost table
+        assert sum(line.startswith(f"| {agent} | {inp} | {hp} |") for line in md.splitlines()) == 4, (agent, inp, hp)
+    for head in (f"## Checkpoint {CP} steps", f"## Checkpoint {BUDGET} steps", "sustained", "## eSMC against every other row",
+                 f"### Within {BUDGET} steps"):
         assert head in md
     for png in ("curves.png", "profile.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -85,6 +87,9 @@ def test_quick_writes_tables_figures_runs_models_and_settings(quick_run):
         e = g["checkpoints"][str(BUDGET)]["trailing"]["collision_rate"]
         assert e["low"] <= e["iqm"] <= e["high"]
         assert g["sustained"]["runs"] == QUICK["seeds"] and g["sustained"]["iqm"] >= g["first_crossing"]["iqm"]
+        # one speed horizon, the budget: the long runs' own (SB3's schedules were set for it, but its
+        # learning speed within it is still schedule-bound: its exploration decays over part of it)
+        assert g["speed"][str(BUDGET)]["source"] == ("schedule-bound" if g["agent"] in ("ppo", "dqn") else "budget")
     rows = {(r["esmc"], r["other"]) for r in summary["comparisons"]}
     assert ("esmc", "esmc-euclidean") in rows and ("esmc", "ppo plain zoo") in rows and len(rows) == 3 * (len(GROUPS) - 1)
 
@@ -145,18 +150,18 @@ def test_replot_reuses_the_stored_settings_and_changes_no_number(quick_run, caps
 
 
 def test_parallel_jobs_match_inline_and_saved_models_evaluate_again(tmp_path, capsys):
-    argv = ["--agents", "esmc", "random", "dqn", "--hp-sets", "default", "--inputs", "plain"] + SMALL + ["--seeds", "1"]
+    argv = ["--agents", "esmc", "mfec", "random", "dqn", "--hp-sets", "default", "--inputs", "plain"] + SMALL + ["--seeds", "1"]
     compare.main(argv + ["--out", str(tmp_path / "inline")])
     compare.main(argv + ["--out", str(tmp_path / "jobs"), "--jobs", "2"])  # spawn-context process pool
     inline = sorted((tmp_path / "inline" / "runs").glob("*.csv"))
-    assert len(inline) == 4  # 3 agents, and DQN's run of the checkpoint's budget
+    assert len(inline) == 5  # 4 agents, and DQN's run of the checkpoint's budget
     for path in inline:
         assert path.read_text() == (tmp_path / "jobs" / "runs" / path.name).read_text(), path.name  # seeded
         a = json.loads(path.with_suffix(".json").read_text())["eval"]
         b = json.loads((tmp_path / "jobs" / "runs" / path.with_suffix(".json").name).read_text())["eval"]
         assert a == b
     res = compare.main(["--evaluate", str(tmp_path / "jobs")])
-    assert res["differ"] == [] and res["missing"] == [] and res["matches_stored"] == 2 + 2 + 2 + 1  # checkpoints
+    assert res["differ"] == [] and res["missing"] == [] and res["matches_stored"] == 2 + 2 + 2 + 2 + 1  # checkpoints
     assert (tmp_path / "jobs" / "evaluation-2x8.json").exists()
     for option in ("--eval-episodes", "--eval-steps"):
         with pytest.raises(SystemExit):
@@ -331,3 +336,59 @@ def test_replot_warns_where_a_record_was_made_with_other_model_files(quick_run, 
     said = capsys.readouterr().out
     assert "WARNING: the runs were made by 2 version(s)" in said and "1 of" in said
     assert "1 of the" in (out / "results.md").read_text()
+
+
+def _fake_record(run, collision):
+    """A complete record of ``run`` whose per-bin collision curve is ``collision`` (current and utility flat)."""
+    collision = np.asarray(collision, float)
+    n = run.steps // run.bin
+    assert collision.size == n
+    ev = {m: {"utility": -0.2, "collision_rate": 0.0, "motor_current": 0.2, "episode_return": -1.0, "episodes": 1,
+              "steps": 8} for m in EVAL_MODES}
+    return {"complete": True, "config": run.config(), "code": sweep.code_fingerprint(run), "n_envs": 1,
+            "eval": {str(c): {**ev, "seeds": [0]} for c in run.eval_at}, "versions": {},
+            "wall_time_s": {"warmup": 0.0, "learn": 1.0, "eval": 0.0, "total": 1.0}, "learn_steps_per_s": 1.0,
+            "curve": {"step": (np.arange(n) + 1.0) * run.bin, "collision_rate": collision,
+                      "motor_current": np.full(n, 0.2), "utility": -collision}}
+
+
+def test_learning_speed_comes_from_runs_whose_schedule_fits_the_horizon():
+    """Budget 100 steps, bins of 10, window 20, checkpoint 60 (more than one window: a speed horizon).
+    Per-bin collision rates, by hand (trailing 2-bin means, full windows from bin 2 on):
+
+    - DQN's long run (100): 1 1 1 1 1 1 1 0 0 0 -> windows below 0.05 from step 90 on;
+      its fitted run (60): 1 1 0 0 0 0 -> from step 40 on;
+    - the eSMC (100): 1 0 0 0 0 0 1 1 0 0 -> first at 30; within 60 it stays from 30 on, within 100 the
+      windows at 70, 80 and 90 (0.5, 1.0, 0.5) are above, so it stays only from 100 on.
+    Within 60 every row's values come from runs whose schedule fits 60 (DQN's fitted run, the eSMC's long
+    run cut at 60); within 100, DQN's are schedule-bound."""
+    from benchmarks.compare.analysis import summarise
+
+    args = compare.parse_args(["--agents", "esmc", "dqn", "--hp-sets", "default", "--inputs", "plain", "--steps", "100",
+                               "--bin", "10", "--window", "20", "--checkpoints", "60", "--seeds", "3",
+                               "--bootstrap-reps", "200", "--no-progress"])
+    specs = compare.run_specs(args)
+    assert sorted((r.agent, r.steps) for r in specs if r.seed == 0) == [("dqn", 60), ("dqn", 100), ("esmc", 100)]
+    curves = {("dqn", 100): [1, 1, 1, 1, 1, 1, 1, 0, 0, 0], ("dqn", 60): [1, 1, 0, 0, 0, 0],
+              ("esmc", 100): [1, 0, 0, 0, 0, 0, 1, 1, 0, 0]}
+    records = {r: _fake_record(r, curves[(r.agent, r.steps)]) for r in specs}
+    s = summarise(records, args)
+    assert s["speed_horizons"] == [60, 100]
+    dqn, esmc = (next(g for g in s["groups"] if g["agent"] == a) for a in ("dqn", "esmc"))
+    assert dqn["speed"]["60"]["source"] == "fitted" and dqn["speed"]["100"]["source"] == "schedule-bound"
+    assert esmc["speed"]["60"]["source"] == "schedule-free" and esmc["speed"]["100"]["source"] == "budget"
+    assert dqn["speed"]["60"]["target_updates"] == 0 and esmc["speed"]["60"]["target_updates"] is None
+    for g, h, first, sustained in [(dqn, "60", 40, 40), (dqn, "100", 90, 90), (esmc, "60", 30, 30),
+                                   (esmc, "100", 30, 100)]:
+        sp = g["speed"][h]
+        assert sp["first_crossing"]["median"] == first and sp["sustained"]["median"] == sustained, (g["agent"], h)
+        assert sp["sustained"]["reached"] == 3 and sp["sustained"]["horizon"] == int(h)
+    assert dqn["sustained"] == dqn["speed"]["100"]["sustained"]  # the budget's, as before
+    # the fitted curves: DQN's from its run of budget 60, the eSMC's long run cut at 60
+    assert dqn["curves_fitted"]["60"]["collision_rate"]["iqm"][-1] == 0.0
+    assert esmc["curves_fitted"]["60"]["step"] == [10.0, 20.0, 30.0, 40.0, 50.0, 60.0]
+    from benchmarks.compare.report import results_markdown, short_table
+
+    md = results_markdown(s)
+    assert "| dqn | plain | default | fitted, 0 updates, 0 target updates | 3/3, median 40 [40, 40] |" in md
+    assert "3/3, 90 (schedule-bound)" in short_table(s)

@@ -138,3 +138,16 @@ def test_paired_probability_of_improvement_by_hand():
     assert stats.probability_of_improvement(-x, -y)[0] == pytest.approx(0.75)
     with pytest.raises(ValueError):
         stats.paired_probability_of_improvement(np.array([1.0, 2.0]), np.array([1.0]))
+
+
+def test_censored_median_by_hand():
+    # 5 runs, 2 never got there (censored, beyond the horizon): sorted 100, 300, 700, inf, inf -> median 700,
+    # exact although two are censored; the mean with them at a horizon of 1,000 would read 620
+    mid, lo, hi = stats.censored_median([300, 1000, 100, 700, 1000], [True, False, True, True, False], reps=2_000)
+    assert mid == 700.0 and 100.0 <= lo <= 700.0 and hi == float("inf")  # some resamples have 3 censored
+    # 4 runs, even: the mean of the middle two (200, 400) -> 300; with the upper middle censored -> inf
+    assert stats.censored_median([100, 200, 400, 900], [True] * 4, reps=100)[0] == 300.0
+    assert stats.censored_median([100, 200, 400, 900], [True, True, False, False], reps=100)[0] == float("inf")
+    # every run got there: the ordinary median, and an interval of observed values
+    mid, lo, hi = stats.censored_median([5, 1, 3], [True] * 3, reps=1_000)
+    assert (mid, lo, hi) == (3.0, 1.0, 5.0)

@@ -154,8 +154,10 @@ def test_analysis_numbers_by_hand(tmp_path):
     assert g["difference"] == pytest.approx(-0.005) and g["p_improvement"] == pytest.approx(0.75)
     md = W.report(result)
     assert "| distractors | 8 | 0.0500 / 0.0600 | -0.0100 [-0.0100, -0.0100] | 1.00 [1.00, 1.00] |" in md
-    assert "| 1800 (1/2) / 2040 (2/2) | -240 [" in md  # time to level, never counted as 2400; its paired effect
-    assert "| 1620 (2/2) / 1740 (2/2) | -120 [-240, +0]; 0.75 |" in md  # and P(correlation sooner)
+    # time to level: the seeds that got there first; a never counted as 2400, so the mean is a lower bound (+)
+    assert "| 1/2: 1800+ / 2/2: 2040 | -240 [" in md
+    assert "| 2/2: 1620 / 2/2: 1740 | -120 [-240, +0]; 0.75 |" in md  # and the paired win rate (sooner)
+    assert "paired win rate (corr lower)" in md and "not rliable's (unpaired) probability of improvement" in md
 
 
 def test_curve_points_are_five_minute_means_by_hand():

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rl_zoo3", reason="the RL Zoo check needs the zoo extra")
@@ -14,16 +15,27 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_rl_zoo_trains_ppo_on_robotino_box_v1(tmp_path):
+    """The README's Zoo command, at a tiny size: a training-only time limit (``--env-kwargs
+    max_episode_steps``; RobotinoBox's own is 9,600 epochs, which no short run reaches) makes episodes
+    end, so the Zoo logs episode statistics; its EvalCallback evaluates on episodes of their own length;
+    the seed comes from the command line."""
     logs = tmp_path / "logs"
     argv = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "RobotinoBox-v1", "--gym-packages",
             "robotino_env", "-conf", str(ROOT / "benchmarks" / "hyperparams" / "ppo.yml"), "-n", "512",
-            "--eval-freq", "-1", "--seed", "0", "-f", str(logs), "--log-interval", "-1"]
+            "--seed", "3", "--env-kwargs", "max_episode_steps:32", "--eval-env-kwargs", "max_episode_steps:16",
+            "--eval-freq", "256", "--eval-episodes", "2", "-f", str(logs)]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     run = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert "ep_rew_mean" in run.stdout and "ep_len_mean" in run.stdout, run.stdout[-3000:]  # episode statistics
+    assert "Eval num_timesteps=256, episode_reward=" in run.stdout, run.stdout[-3000:]
     (model,) = (logs / "ppo").glob("RobotinoBox-v1_*/RobotinoBox-v1.zip")
     config = (model.parent / "RobotinoBox-v1" / "config.yml").read_text()
     assert "n_steps" in config and "32" in config  # the tuned block of our file, not the Zoo's defaults
+    args = (model.parent / "RobotinoBox-v1" / "args.yml").read_text()
+    assert "- - seed\n    - 3\n" in args, args  # (the Zoo writes its arguments as an OrderedDict's items)
+    evals = np.load(model.parent / "evaluations.npz")
+    assert evals["timesteps"].tolist() == [256, 512] and evals["ep_lengths"].tolist() == [[16, 16], [16, 16]]
 
     import gymnasium as gym
     from stable_baselines3 import PPO

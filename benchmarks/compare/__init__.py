@@ -1,4 +1,5 @@
-"""eSMC against Stable-Baselines3 PPO and DQN (and a random policy) on RobotinoBox-v1, while learning.
+"""eSMC against model-free episodic control, Stable-Baselines3 PPO and DQN (and a random policy) on
+RobotinoBox-v1, while learning.
 
     python -m benchmarks.compare --quick                  # smoke run, about a minute
     python -m benchmarks.compare --jobs 2                 # the full comparison (all agents, 10 seeds, 50,000 steps)
@@ -7,7 +8,8 @@
     python -m benchmarks.compare --evaluate results/compare   # the saved models, frozen, evaluated again
     python -m benchmarks.compare --backend ray --address auto --jobs 64   # on a Ray cluster
 
-Agents: ``esmc`` (correlation metric), ``esmc-euclidean``, ``esmc-exact`` (the paper's defaults), ``ppo``
+Agents: ``esmc`` (correlation metric), ``esmc-euclidean``, ``esmc-exact`` (the paper's defaults), ``mfec``
+(model-free episodic control, Blundell et al. 2016, with a windowed write-back: ``benchmarks/mfec.py``), ``ppo``
 and ``dqn`` (SB3, hyperparameters in ``benchmarks/hyperparams/*.yml``, RL Zoo layout: ``zoo`` = the RL
 Zoo's tuned CartPole values, ``default`` = SB3's defaults, both by default; ``--hyperparams
 ppo=FILE`` for your own), ``random``. The baselines run on the plain observation and on
@@ -19,7 +21,7 @@ s + 1000 i), so every agent starts from the same pose.
 Fair checkpoints: SB3's schedules (exploration, learning-rate decay, learning starts) stretch over the
 run's budget, so at each checkpoint below the budget (``--checkpoints``, default 1,200 = 10 min and
 9,600 = the paper's 80 min) the SB3 agents get runs of their own with that budget (``--no-fitted``:
-none; those checkpoints are then marked schedule-bound). The eSMC and random have no schedule: their
+none; those checkpoints are then marked schedule-bound). The eSMC, MFEC and random have no schedule: their
 checkpoints come from the long run, which equals a run of that budget.
 
 Measured while learning, at every env step: collision rate (share of steps with the bumper pressed),

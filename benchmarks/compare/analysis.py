@@ -12,11 +12,19 @@ which can be none: default PPO's first rollout is 2,048 steps), ``schedule-free`
 schedule, so step c of the long run is a run of budget c), ``schedule-bound`` (SB3 without fitted
 runs: its schedules were set for the long budget; not a fair comparison at c).
 
-Learning speed over the budget runs: ``first_crossing`` (the first trailing window at or below the
-threshold) and ``sustained`` (the first step after which every later window stays there); runs that
-never get there count as the budget. Comparisons: paired differences over seeds and rliable's
-probability of improvement of each eSMC variant over every other group. Statistics: IQM with 95 %
-stratified-bootstrap intervals (``benchmarks/stats.py``).
+Learning speed (``speed``, per horizon h: every checkpoint with more than one full window, and the
+budget): ``first_crossing`` (the first trailing window at or below the threshold) and ``sustained``
+(the first step after which every later window up to h stays there), from the runs whose schedule
+fits h: SB3's fitted runs of budget h, the eSMC's, MFEC's and random's long runs cut at h; at the
+long budget SB3's values are ``schedule-bound`` (its exploration schedule was stretched over the long
+budget). Every row is measured over the same horizon, since staying below a level for 9,600 steps is
+easier than for 50,000. Runs that never get there are censored: the count that did comes first, then
+the median that respects them (``stats.censored_median``; beyond the horizon where half did not);
+the IQM, which counts them at the horizon, is kept in the summary as a lower bound. ``curves_fitted``:
+the curves of the same runs up to each h below the budget. Comparisons: paired differences over seeds
+and rliable's probability of improvement of each eSMC variant over every other group. Statistics:
+IQM with 95 % stratified-bootstrap intervals (``benchmarks/stats.py``; one task, so the plain
+percentile bootstrap over seeds, whose intervals tend to be narrow at 10 seeds).
 """
 
 from __future__ import annotations
@@ -56,6 +64,65 @@ def sb3_updates(agent: str, params: dict[str, Any], step: int) -> int | None:
         starts = int(params.get("learning_starts", 100))
         return sum(1 for k in range(1, (step - 1) // freq + 1) if k * freq > starts)
     return None
+
+
+SPEED_MEASURES = (("first_crossing", stats.steps_to_threshold), ("sustained", stats.sustained_threshold))
+
+
+def speed_horizons(args: CompareArgs) -> list[int]:
+    """The horizons of the learning-speed measures: every checkpoint with more than one full window
+    before it (a checkpoint of one window has a single value to cross with) and the budget."""
+    window = min(args.window, args.steps)
+    return [c for c in checkpoints(args) if c > window or c == args.steps]
+
+
+def _speed_source(agent: str, h: int, budget: int, main: dict, by_budget: dict, seeds: list[int]) -> tuple[dict, str]:
+    """Whose curves give the learning speed over the first ``h`` steps: the runs of budget ``h`` (their
+    own budget, or fitted SB3 runs), the long runs cut at ``h`` (no schedule), or, for SB3 without fitted
+    runs of that budget and at the long budget itself, the long runs, whose exploration and learning-rate
+    schedules were stretched over the long budget: ``schedule-bound``."""
+    if agent in SCHEDULE_FREE:
+        return main, "budget" if h == budget else "schedule-free"
+    if h < budget and h in by_budget and sorted(by_budget[h]) == seeds:
+        return by_budget[h], "fitted"
+    return main, "schedule-bound"
+
+
+def _speed(fn, ends: np.ndarray, rows: np.ndarray, wb: int, threshold: float, horizon: int, reps: int) -> dict[str, Any]:
+    """Steps to the threshold within ``horizon`` per seed: how many runs got there (first), and the median
+    over runs that respects the ones that did not (censored: beyond the horizon; ``stats.censored_median``),
+    with the IQM that counts those at the horizon (a lower bound where any did not)."""
+    hits = [fn(ends, row, wb, threshold, horizon) for row in rows]
+    steps = np.array([h[0] for h in hits], float)
+    reached = np.array([h[1] for h in hits], bool)
+    med, lo, hi = stats.censored_median(steps, reached, reps=reps, seed=0)
+    return {**_estimate(steps, reps), "reached": int(reached.sum()), "runs": len(hits), "horizon": int(horizon),
+            "censored": int((~reached).sum()), "median": _finite(med), "median_low": _finite(lo),
+            "median_high": _finite(hi), "per_seed_reached": reached.tolist()}
+
+
+def _finite(x: float) -> float | None:
+    """None for +inf ("beyond the horizon"), so that the summary stays strict JSON."""
+    return None if np.isinf(x) else float(x)
+
+
+def _curves(ends: np.ndarray, curves: dict[str, np.ndarray], wb: int, reps: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"step": np.asarray(ends).tolist()}
+    for m in METRICS:
+        mid, lo, hi = stats.curve_interval(stats.trailing_mean(curves[m], wb), reps=min(reps, 1000))
+        out[m] = {"iqm": mid.tolist(), "low": lo.tolist(), "high": hi.tolist()}
+    return out
+
+
+def dqn_target_updates(agent: str, params: dict[str, Any], step: int) -> int | None:
+    """How often a DQN run had copied its online network into the target network before env step
+    ``step`` (SB3: every ``target_update_interval`` env steps, counted over all envs); None: not DQN. At 0
+    the TD targets still come from the network's initial random weights."""
+    if agent != "dqn":
+        return None
+    n_envs = int(params.get("n_envs", 1))
+    every = max(int(params.get("target_update_interval", 10_000)) // n_envs, 1) * n_envs
+    return (step - 1) // every
 
 
 def _estimate(values: np.ndarray, reps: int) -> dict[str, Any]:
@@ -109,25 +176,33 @@ def summarise(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -> d
             curves = {m: np.stack([recs[s]["curve"][m][:nb] for s in seeds]) for m in METRICS}
             first = recs[seeds[0]]["config"]
             cp = {"source": src, "updates": sb3_updates(agent, first.get("agent_params", {}), c),
+                  "target_updates": dqn_target_updates(agent, first.get("agent_params", {}), c),
                   "trailing": {m: _estimate(curves[m][:, nb - w:nb].mean(axis=1), reps) for m in METRICS},
                   "auc": {m: _estimate(stats.area_under_curve(curves[m], nb), reps) for m in METRICS},
                   "eval": {mode: {m: _estimate(np.array([recs[s]["eval"][str(c)][mode][m] for s in seeds]), reps)
                                   for m in METRICS} for mode in EVAL_MODES}}
             g["checkpoints"][str(c)] = cp
         ends = main[seeds[0]]["curve"]["step"]
-        for kind, fn in (("first_crossing", stats.steps_to_threshold), ("sustained", stats.sustained_threshold)):
-            hits = [fn(ends, row, wb, args.threshold, budget) for row in main_curves["collision_rate"]]
-            g[kind] = {**_estimate(np.array([h[0] for h in hits], float), reps),
-                       "reached": int(sum(h[1] for h in hits)), "runs": len(hits)}
+        g["speed"], g["curves_fitted"] = {}, {}
+        for h in speed_horizons(args):
+            recs, src = _speed_source(agent, h, budget, main, by_budget, seeds)
+            nb = h // bin_size
+            rows = np.stack([recs[s]["curve"]["collision_rate"][:nb] for s in seeds])
+            params = recs[seeds[0]]["config"].get("agent_params", {})
+            g["speed"][str(h)] = {"source": src, "updates": sb3_updates(agent, params, h),
+                                  "target_updates": dqn_target_updates(agent, params, h),
+                                  **{kind: _speed(fn, ends[:nb], rows, wb, args.threshold, h, reps)
+                                     for kind, fn in SPEED_MEASURES}}
+            if h < budget:
+                cut = {m: np.stack([recs[s]["curve"][m][:nb] for s in seeds]) for m in METRICS}
+                g["curves_fitted"][str(h)] = _curves(ends[:nb], cut, wb, reps)
+        g["first_crossing"], g["sustained"] = (g["speed"][str(budget)][k] for k, _ in SPEED_MEASURES)
         g["scores"] = _scores(g, str(budget))
         wall = {k: np.array([main[s]["wall_time_s"][k] for s in seeds]) for k in ("warmup", "learn", "eval", "total")}
         g["wall_time_s"] = {k: float(v.mean()) for k, v in wall.items()}
         g["wall_time_s"]["per_run"] = wall["total"].tolist()
         g["learn_steps_per_s"] = float(np.mean([main[s]["learn_steps_per_s"] for s in seeds]))
-        g["curves"] = {"step": ends.tolist()}
-        for m in METRICS:
-            mid, lo, hi = stats.curve_interval(stats.trailing_mean(main_curves[m], wb), reps=min(reps, 1000))
-            g["curves"][m] = {"iqm": mid.tolist(), "low": lo.tolist(), "high": hi.tolist()}
+        g["curves"] = _curves(ends, main_curves, wb, reps)
         out_groups.append(g)
     if not out_groups:
         raise ValueError(f"no complete runs of budget {budget:,}")
@@ -138,6 +213,7 @@ def summarise(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -> d
     return {"env_id": args.env_id, "env_kwargs": json.loads(args.env_kwargs), "budget": budget, "bin": bin_size,
             "window": window, "checkpoints": cps, "threshold": args.threshold, "bootstrap_reps": reps,
             "confidence": 0.95, "eval_episodes": args.eval_episodes, "eval_steps": args.eval_steps,
+            "speed_horizons": speed_horizons(args),
             "runs": len(records), "versions": library_versions(),
             "run_versions": [json.loads(v) for v in sorted(versions)], "code": [codes[k] for k in sorted(codes)],
             "code_now": sweep.code_fingerprint(),

@@ -201,9 +201,14 @@ def write_report(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -
     write_json(out / "versions.json", summary["versions"])
     md = write_text(out / "results.md", results_markdown(summary))
     plot_curves(summary, out / "curves.png")
+    figures = [out / "curves.png"]
+    fitted = [h for h in summary["speed_horizons"] if h < summary["budget"]]
+    if fitted:
+        plot_curves(summary, out / "curves_fitted.png", horizon=fitted[-1])
+        figures.append(out / "curves_fitted.png")
     plot_profiles(summary, out / "profile.png")
     print_table(summary)
-    print(f"\nwrote {md}, {out / 'curves.png'}, {out / 'profile.png'}, {out / 'summary.json'}, {out / 'runs'}/")
+    print(f"\nwrote {md}, {', '.join(map(str, figures))}, {out / 'profile.png'}, {out / 'summary.json'}, {out / 'runs'}/")
     return summary
 
 

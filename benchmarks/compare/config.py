@@ -7,11 +7,11 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-AGENTS = ("esmc", "esmc-euclidean", "esmc-exact", "ppo", "dqn", "random")
+AGENTS = ("esmc", "esmc-euclidean", "esmc-exact", "mfec", "ppo", "dqn", "random")
 ESMC_METRICS = {"esmc": "correlation", "esmc-euclidean": "euclidean", "esmc-exact": "exact"}
 SB3_ALGOS = ("ppo", "dqn")
 #: agents without schedules: a checkpoint of a long run is the same as a run of that budget
-SCHEDULE_FREE = tuple(ESMC_METRICS) + ("random",)
+SCHEDULE_FREE = tuple(ESMC_METRICS) + ("mfec", "random")
 METRICS = ("collision_rate", "motor_current", "utility")
 METRIC_LABELS = {"collision_rate": "collision rate", "motor_current": "motor current (A)", "utility": "utility"}
 #: +1: higher is better; -1: lower is better (for the probability of improvement and the profiles)

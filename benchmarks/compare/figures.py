@@ -12,7 +12,8 @@ from benchmarks.common import save_figure
 from benchmarks.compare.analysis import label
 from benchmarks.compare.config import METRIC_LABELS, METRICS, SB3_ALGOS
 
-COLORS = {"esmc": "C0", "esmc-euclidean": "C1", "esmc-exact": "C2", "ppo": "C3", "dqn": "C4", "random": "0.5"}
+COLORS = {"esmc": "C0", "esmc-euclidean": "C1", "esmc-exact": "C2", "mfec": "C5", "ppo": "C3", "dqn": "C4",
+          "random": "0.5"}
 
 
 def _plt():
@@ -24,9 +25,17 @@ def _plt():
     return plt
 
 
-def plot_curves(s: dict[str, Any], path: Path) -> None:
+def mark_window_fill(ax, window: float, label: bool = False) -> None:
+    """Shade the steps before the first full trailing window: there the mean is over fewer steps, and its
+    change as the window fills up (the kink at one window's length) is not learning."""
+    ax.axvspan(0, window, color="0.85", alpha=0.5, lw=0, zorder=0, label="window filling up" if label else None)
+
+
+def plot_curves(s: dict[str, Any], path: Path, horizon: int | None = None) -> None:
     """curves.png: collision rate, motor current and utility against env steps; one column per
-    hyperparameter set of the baselines (the eSMC and random in every column); plain solid, stack dashed."""
+    hyperparameter set of the baselines (the eSMC, MFEC and random in every column); plain solid, stack
+    dashed. With ``horizon`` (curves_fitted.png): the first ``horizon`` steps, SB3 from its runs of that
+    budget (schedules fitted to it), the others cut from their long runs."""
     plt = _plt()
     hps = [hp for hp in ("zoo", "default") if any(g["hyperparams"] == hp for g in s["groups"])] or ["-"]
     fig, axes = plt.subplots(len(METRICS), len(hps), figsize=(6.5 * len(hps), 9), sharex=True, squeeze=False)
@@ -34,17 +43,22 @@ def plot_curves(s: dict[str, Any], path: Path) -> None:
         for g in s["groups"]:
             if g["agent"] in SB3_ALGOS and g["hyperparams"] != hp:
                 continue
-            x = np.array(g["curves"]["step"])
+            curves = g["curves"] if horizon is None else g.get("curves_fitted", {}).get(str(horizon))
+            if curves is None:
+                continue
+            x = np.array(curves["step"])
             name = g["agent"] if g["agent"] not in SB3_ALGOS else f"{g['agent']} {g['input']}"
             for row, m in enumerate(METRICS):
-                ax, cur = axes[row, col], g["curves"][m]
+                ax, cur = axes[row, col], curves[m]
                 ls = "--" if g["input"] == "stack" else "-"
                 ax.plot(x, cur["iqm"], ls, color=COLORS[g["agent"]], label=name, lw=1.5)
                 ax.fill_between(x, cur["low"], cur["high"], color=COLORS[g["agent"]], alpha=0.15, lw=0)
         for row, m in enumerate(METRICS):
             ax = axes[row, col]
+            mark_window_fill(ax, s["window"], label=row == 0)
             for c in s["checkpoints"]:
-                ax.axvline(c, color="0.8", lw=0.8, ls=":")
+                if horizon is None or c <= horizon:
+                    ax.axvline(c, color="0.8", lw=0.8, ls=":")
             if m == "collision_rate":
                 ax.axhline(s["threshold"], color="k", lw=0.8, ls=":")
             ax.set_ylabel(METRIC_LABELS[m])
@@ -52,8 +66,10 @@ def plot_curves(s: dict[str, Any], path: Path) -> None:
         axes[0, col].set_title(f"baselines: {hp} hyperparameters" if hp != "-" else s["env_id"])
         axes[-1, col].set_xlabel("env steps (0.5 s each)")
         axes[0, col].legend(fontsize=8, ncol=2)
-    fig.suptitle(f"{s['env_id']}: while learning, trailing {s['window']:,}-step means; IQM over seeds, 95 % band",
-                 fontsize=10)
+    what = (f"\nthe first {horizon:,} steps: SB3 from its runs of budget {horizon:,} (schedules fitted), the others "
+            "cut from their long runs" if horizon is not None else "")
+    fig.suptitle(f"{s['env_id']}: while learning, trailing {s['window']:,}-step means, IQM over seeds, 95 % band; "
+                 f"shaded: the first window filling up{what}", fontsize=10)
     fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)

@@ -86,6 +86,10 @@ class CompareRun:
             from esmc_agent import ESMCConfig
 
             return ESMCConfig(metric=ESMC_METRICS[self.agent], seed=self.seed).to_dict()
+        if self.agent == "mfec":
+            from benchmarks.mfec import MFECConfig
+
+            return MFECConfig(seed=self.seed).to_dict()
         return {}
 
     def config(self) -> dict[str, Any]:
@@ -137,7 +141,7 @@ def run_specs(args: CompareArgs, must_exist: bool = True) -> list[CompareRun]:
             if agent in SB3_ALGOS:
                 combos = [(inp, hp) for hp in args.hp_sets for inp in args.inputs]
             else:
-                combos = [("plain", "paper" if agent in ESMC_METRICS else "none")]
+                combos = [("plain", "none" if agent == "random" else "paper")]
             for inp, hp in combos:
                 budgets = [(budget, tuple(cps))]
                 if args.fitted and agent in SB3_ALGOS:
@@ -235,6 +239,23 @@ def run_one(run: CompareRun, out: Path | str, progress: int | Callable[[int, int
             agent.learn(run.steps, callback=on_step)  # resets the env with seed=run.seed first
             metrics = StepMetrics.from_esmc_log(agent.log.as_arrays())
             extra = {"esmc_memory_sizes": agent.memory_sizes().tolist()}
+        elif run.agent == "mfec":
+            from benchmarks.mfec import MFECAgent, MFECConfig
+
+            agent = MFECAgent(make_env(run.env_id, "plain", env_kwargs=env_kwargs),
+                              MFECConfig(**run.agent_params()))
+
+            def on_mfec_step(obs, reward) -> None:
+                nonlocal save_s
+                metrics.add(obs, reward)
+                bar.update()
+                if metrics.n in run.eval_at:
+                    ts = time.perf_counter()
+                    atomic_write(runs / run.model_file(metrics.n), lambda p: agent.save(p))
+                    save_s += time.perf_counter() - ts
+
+            agent.learn(run.steps, callback=on_mfec_step)  # resets the env with seed=run.seed first
+            extra = {"mfec_table_sizes": agent.table_sizes()}
         elif run.agent == "random":
             agent = RandomAgent(make_env(run.env_id, "plain", env_kwargs=env_kwargs), seed=run.seed)
 
@@ -310,6 +331,10 @@ def _policy(run: CompareRun, step: int, runs: Path, mode: str):
         from esmc_agent import ESMCAgent
 
         return ESMCAgent.load(path).predict  # its evaluation generator is saved with it
+    if run.agent == "mfec":
+        from benchmarks.mfec import MFECAgent
+
+        return MFECAgent.load(path, seed=seed).predict  # epsilon-greedy draws of the stochastic mode
     from stable_baselines3 import DQN, PPO
     from stable_baselines3.common.utils import set_random_seed
 

@@ -32,8 +32,13 @@ def _save(fig, path: Path) -> None:
 
 
 def _panels(axes, curves: dict[str, Any], keys: list[str], shade: tuple[float, float] | None = None,
-            xlabel: str = "time (simulated min)") -> None:
+            xlabel: str = "time (simulated min)", window_min: float | None = None) -> None:
+    """The four behaviour panels. ``window_min``: shade the first window, where the trailing mean is over
+    fewer minutes and its change as the window fills up (the kink at one window) is not learning."""
     for ax, p in zip(axes, PANELS):
+        if window_min is not None:
+            ax.axvspan(0, window_min, color="0.85", alpha=0.5, lw=0, zorder=0,
+                       label="window filling up" if p == PANELS[0] else None)
         for key in keys:
             c = curves[key]
             t = np.array(c["epoch_end"]) / STEPS_PER_MIN
@@ -87,11 +92,12 @@ def plot_fig4(d: dict[str, Any], path: Path, title: str | None = None) -> None:
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     keys = list(d["curves"])
-    _panels(axes.ravel(), d["curves"], keys)
-    axes[0, 0].legend(fontsize=9)
     w = d["window"] / STEPS_PER_MIN
-    fig.suptitle(title or f"Fig. 4: the three matching metrics; sliding {w:g}-min window, mean over "
-                 f"{len(d['seeds'])} seeds, band 95 % t-interval", fontsize=10)
+    _panels(axes.ravel(), d["curves"], keys, window_min=w)
+    axes[0, 0].legend(fontsize=9)
+    fig.suptitle((title or f"Fig. 4: the three matching metrics; sliding {w:g}-min window, mean over "
+                  f"{len(d['seeds'])} seeds, band 95 % t-interval") + f"; shaded: the first {w:g} min, window filling up",
+                 fontsize=10)
     _save(fig, path)
 
 
@@ -111,6 +117,15 @@ def plot_fig5(d: dict[str, Any], path: Path) -> None:
         r = np.array(d["mean_r"][label])  # (h + 1, S), tau = 0 first
         h = r.shape[0] - 1
         im = ax.imshow(r[::-1].T, cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")  # columns t-h .. t
+        per_seed = np.array(d.get("per_seed_r", {}).get(label, []))  # (seeds, h + 1, S)
+        if per_seed.ndim == 3 and per_seed.shape[0] > 1:  # a dot where the 95 % t-interval holds 0
+            from benchmarks.paper.analysis import band
+
+            b = band(per_seed.reshape(per_seed.shape[0], -1))
+            lo, hi = (np.array(b[k]).reshape(per_seed.shape[1:]) for k in ("low", "high"))
+            zero = (lo <= 0) & (hi >= 0)
+            ys, xs = np.nonzero(zero[::-1].T)  # image rows = channels, columns = t-h .. t
+            ax.plot(xs, ys, ".", color="0.35", ms=3)
         ax.set_xticks(range(h + 1), [f"t-{h - i}" if h - i else "t" for i in range(h + 1)])
         ax.set_yticks(range(len(ch)), ch, fontsize=8)
         seq = " -> ".join(reversed(d["sequences"][label]))  # oldest first
@@ -118,8 +133,8 @@ def plot_fig5(d: dict[str, Any], path: Path) -> None:
         ax.set_xlabel("tau (the channel at t - tau)")
     cb = fig.colorbar(im, ax=axes, shrink=0.8)
     cb.set_label("r(channel at t - tau, u(t))")
-    fig.suptitle(f"Fig. 5: correlations after {d['steps'] / STEPS_PER_MIN:g} min, mean over {len(d['seeds'])} seeds",
-                 fontsize=10)
+    fig.suptitle(f"Fig. 5: correlations after {d['steps'] / STEPS_PER_MIN:g} min, mean over {len(d['seeds'])} seeds; "
+                 "dot: its 95 % t-interval over seeds contains 0", fontsize=10)
     _save(fig, path)
 
 

@@ -293,6 +293,7 @@ def analyse(args: WeightingArgs, reps: int = 10_000) -> dict[str, Any]:
                 per_metric[m] = {"areas": areas, "time_to_level_epochs": [int(t) for t, _ in reach],
                                  "reached_level": [bool(ok) for _, ok in reach],
                                  "curves": {q: c.mean(axis=0).tolist() for q, c in curves.items()},
+                                 "curves_per_seed": {"collision": curves["collision"].tolist()},
                                  "wall_time_s": [records[r.name]["wall_time_s"] for r in rs]}
             effects = {}
             for q in ("collision", "motor_current"):
@@ -338,21 +339,26 @@ def report(result: dict[str, Any]) -> str:
     lines = ["# When does the weighting help? Correlation against Euclidean matching", "",
              f"{len(result['seeds'])} seeds per cell, {result['minutes']:g} simulated minutes per run. Areas: mean "
              f"collision rate (or current, A) per epoch over the first N minutes. Effect: correlation - Euclidean, "
-             f"paired by seed, mean [95 % bootstrap interval]; negative = correlation better. P: probability that "
-             f"correlation has the lower area on a seed (paired probability of improvement, ties half) [95 % interval "
-             f"over the pairs]. Time to level: first epoch from which the trailing {result['level_window_min']:g}-"
-             f"minute collision rate stays at or below {result['level']:g}, mean over seeds with a run that never "
-             f"gets there counted as its length (reached/seeds), and its paired effect.", "",
+             f"paired by seed, mean [95 % bootstrap interval; one task, so the plain percentile bootstrap over the "
+             f"{len(result['seeds'])} pairs, whose intervals tend to be narrow]; negative = correlation better. Paired "
+             f"win rate: the share of seeds on which correlation has the lower area, ties half [95 % interval over the "
+             f"pairs]; a paired statistic, not rliable's (unpaired) probability of improvement. Time to level: first "
+             f"epoch from which the trailing {result['level_window_min']:g}-minute collision rate stays at or below "
+             f"{result['level']:g}; per metric the seeds that got there (reached/seeds) first, then the mean over "
+             f"seeds with a run that never gets there counted as its length, censored: where any did not (marked "
+             f"+) the mean is a lower bound; and its paired effect and win rate.", "",
              ]
-    header = (["factor", "level", f"collision, first {h} min: corr / Eucl", "effect", "P(corr better)"]
+    header = (["factor", "level", f"collision, first {h} min: corr / Eucl", "effect", "paired win rate (corr lower)"]
               + [f"effect, collision {x:g} min" for x in hs if f"{x:g}" != h]
-              + [f"effect, current {h} min", "time to level: corr / Eucl", "effect, time to level; P(corr sooner)"])
+              + [f"effect, current {h} min", "time to level: corr / Eucl",
+                 "effect, time to level; paired win rate (corr sooner)"])
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for factor, levels in result["factors"].items():
         for label, v in levels.items():
             m, e = v["metrics"], v["effects"]
-            ttl = [f"{np.mean(m[name]['time_to_level_epochs']):.0f} ({sum(m[name]['reached_level'])}/"
-                   f"{len(m[name]['reached_level'])})" for name in METRICS]
+            ttl = [f"{sum(m[name]['reached_level'])}/{len(m[name]['reached_level'])}: "
+                   f"{np.mean(m[name]['time_to_level_epochs']):.0f}"
+                   + ("+" if not all(m[name]["reached_level"]) else "") for name in METRICS]
             row = [factor, label + (" (default)" if v["default"] else ""),
                    f"{np.mean(m['correlation']['areas']['collision'][h]):.4f} / "
                    f"{np.mean(m['euclidean']['areas']['collision'][h]):.4f}",
@@ -417,16 +423,23 @@ def plot_curves(result: dict[str, Any], path: Path, n: int = 4) -> Path:
     default = next(r for r in rows if r[2]["default"])
     others = sorted((r for r in rows if not r[2]["default"]), key=lambda r: -abs(r[2]["effects"][key]["difference"]))
     chosen = [default] + others[: n - 1]
-    fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 2.8), sharey=True, squeeze=False)
+    from benchmarks.paper.analysis import band
+
+    fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 3.0), sharey=True, squeeze=False)
     minutes = result["bin_epochs"] / STEPS_PER_MIN
     for ax, (f, label, v) in zip(axes[0], chosen):
         for m, color in zip(METRICS, ("tab:blue", "tab:orange")):
             x, y, per_point = curve_points(v["metrics"][m]["curves"]["collision"], minutes)
             ax.plot(x, y, color=color, label=m, marker=".")
+            seeds = v["metrics"][m].get("curves_per_seed", {}).get("collision")
+            if seeds is not None and len(seeds) > 1:  # 95 % t-interval over seeds of the same points
+                b = band(np.array([curve_points(c, minutes)[1] for c in seeds]))
+                ax.fill_between(x, np.clip(b["low"], 0, 1), np.clip(b["high"], 0, 1), color=color, alpha=0.18, lw=0)
         ax.set_title("default" if v["default"] else f"{f}: {label}", fontsize=9)
         ax.set_xlabel("simulated minutes", fontsize=8)
-    axes[0][0].set_ylabel(f"collision rate, {per_point:g}-minute means over seeds", fontsize=8)
+    axes[0][0].set_ylabel(f"collision rate, {per_point:g}-minute means", fontsize=8)
     axes[0][0].legend(fontsize=8)
+    fig.suptitle(f"mean over {len(result['seeds'])} seeds, band 95 % t-interval", fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path)
 
@@ -455,7 +468,7 @@ def main(args: WeightingArgs, jobs: int = 1, progress: bool = True, backend: str
     for factor, levels in result["factors"].items():
         for label, v in levels.items():
             e = v["effects"][key]
-            print(f"{factor:16s} {label:14s} {key}: {_fmt(e)}  P(corr better) {e['p_improvement']:.2f}")
+            print(f"{factor:16s} {label:14s} {key}: {_fmt(e)}  paired win rate {e['p_improvement']:.2f}")
     if timing:
         print(f"runs: {timing['runs_s']:.1f} s")
     print("wrote", ", ".join(str(p) for p in paths))

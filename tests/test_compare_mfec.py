@@ -114,3 +114,10 @@ def test_saved_agent_estimates_and_acts_as_it_did(tmp_path):
     assert draws[0] == draws[1]
     with pytest.raises(ValueError, match="horizon"):
         MFECConfig(horizon=0)
+
+
+def test_the_cost_script_runs():
+    from benchmarks import mfec_speed
+
+    rows = mfec_speed.main(["--steps", "1000"])
+    assert len(rows) == 1 and rows[0][:2] == (1000, 541)  # 460 steps still waiting for their window

@@ -4,13 +4,16 @@ code hash, and the backends that execute the runs (a local process pool, or Ray)
 A *run* is a frozen dataclass that knows everything its result depends on (:class:`Run`). Its files
 live in ``<out>/runs/``: ``<name>.json`` (the record, written last, so it marks the run complete) and
 the files the run lists in :meth:`Run.outputs`. A run is complete, and a rerun skips it, when its
-record says ``complete``, holds the same ``config()``, was made by the same code (:func:`code_fingerprint`)
-and all its files are there (:func:`load_record`); anything else is run again.
+record says ``complete``, holds the same ``config()``, was made by the same code, model files and
+result-changing library versions (:func:`code_fingerprint`) and all its files are there
+(:func:`load_record`); anything else is run again.
 
 Backends (:func:`execute`):
 
 - ``"process"`` (the default): ``jobs`` runs at a time in spawned processes (one BLAS thread each),
-  or inline for ``jobs=1``; each run writes its files into ``<out>/runs`` itself.
+  or inline for ``jobs=1``; each run writes its files into ``<out>/runs`` itself. Ctrl-C cancels the
+  queued runs and ends the running ones (the workers ignore SIGINT; the driver sends them SIGTERM);
+  every record stays valid, so the same command resumes.
 - ``"ray"`` (``pip install "robotino-esmc[cluster]"``): each run is a Ray task with one CPU (its
   progress reported to a small actor, from which the driver draws a bar per running run), on a
   local Ray of ``jobs`` CPUs or, with ``address``, on an existing cluster. A task runs in a temporary

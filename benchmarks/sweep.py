@@ -257,15 +257,25 @@ def model_fingerprint(xml_file: str | os.PathLike | None = None) -> dict[str, An
     return {"path": str(files[0]), "files": len(files), "sha256": _hash_files(files[0].parent, files)}
 
 
-def code_hashes(code: dict[str, dict[str, str]] | None) -> dict[str, str | None]:
-    """{package: SHA-256} of a fingerprint (a record's ``"code"``), without the paths: two checkouts of
-    the same code have the same hashes."""
-    return {k: v.get("sha256") for k, v in (code or {}).items()}
+#: the parts of a fingerprint that every run of one checkout shares (``libraries`` also holds what a run
+#: adds of its own, e.g. SB3's version for PPO and DQN runs only): the code versions a report names
+SHARED_PARTS = CODE_PACKAGES + ("model", "fingerprint")
 
 
-def code_versions(fingerprints: Iterable[dict[str, dict[str, str]] | None]) -> list[dict[str, str | None]]:
-    """The distinct code versions ({package: SHA-256}, sorted) among fingerprints; a missing one is ``{}``."""
-    keys = {json.dumps(code_hashes(c), sort_keys=True) for c in fingerprints}
+def code_hashes(code: dict[str, dict[str, str]] | None, parts: Iterable[str] | None = None) -> dict[str, str | None]:
+    """{part: SHA-256} of a fingerprint (a record's ``"code"``), without the paths: two checkouts of
+    the same code have the same hashes. ``parts``: only those (e.g. :data:`SHARED_PARTS`)."""
+    keep = None if parts is None else set(parts)
+    return {k: v.get("sha256") for k, v in (code or {}).items() if keep is None or k in keep}
+
+
+def code_versions(fingerprints: Iterable[dict[str, dict[str, str]] | None],
+                  parts: Iterable[str] | None = SHARED_PARTS) -> list[dict[str, str | None]]:
+    """The distinct code versions ({part: SHA-256}, sorted; by default of :data:`SHARED_PARTS`, so that
+    runs of one checkout with learners of different libraries are one version) among fingerprints; a
+    missing one is ``{}``."""
+    parts = None if parts is None else tuple(parts)
+    keys = {json.dumps(code_hashes(c, parts), sort_keys=True) for c in fingerprints}
     return [json.loads(k) for k in sorted(keys)]
 
 

@@ -33,6 +33,10 @@ def quick_run(tmp_path_factory):
     return out, proc.stdout
 
 
+_RUN_FIELDS = ("env_id", "agent", "input", "hyperparams", "seed", "steps", "bin", "eval_at", "eval_episodes",
+               "eval_steps", "history")
+
+
 def _name(agent, inp, hp, seed, steps, env="RobotinoBox-v1"):
     return f"{env}__{agent}__{inp}__{hp}__seed{seed}__{steps}"
 
@@ -66,7 +70,10 @@ def test_quick_writes_tables_figures_runs_models_and_settings(quick_run):
         assert np.all((data[:, 3] >= -3.8) & (data[:, 3] <= 0))
         assert record["extra"].get("sb3_num_timesteps", cfg["steps"]) == cfg["steps"]  # the budget exactly
         assert cfg["eval_at"] == ([CP, BUDGET] if cfg["steps"] == BUDGET else [cfg["steps"]])
-        assert record["code"] == sweep.code_fingerprint()
+        assert sweep.code_hashes(record["code"]) == sweep.code_hashes(
+            sweep.code_fingerprint(compare.CompareRun(**{k: v for k, v in cfg.items() if k in _RUN_FIELDS})))
+        sb3 = {"stable-baselines3", "torch"} <= set(record["code"]["libraries"]["versions"])
+        assert sb3 == (cfg["agent"] in ("ppo", "dqn"))
         for c in cfg["eval_at"]:
             ev = record["eval"][str(c)]
             assert ev["seeds"] == [1_000_000 + 1000 * cfg["seed"] + e for e in range(QUICK["eval_episodes"])]
@@ -334,7 +341,7 @@ def test_replot_warns_where_a_record_was_made_with_other_model_files(quick_run, 
     path.write_text(json.dumps(record))
     compare.main(["--replot", "--out", str(out)])
     said = capsys.readouterr().out
-    assert "WARNING: the runs were made by 2 version(s)" in said and "1 of" in said
+    assert "WARNING: the runs were made by 2 version(s)" in said and "1 of 26 differ" in said
     assert "1 of the" in (out / "results.md").read_text()
 
 

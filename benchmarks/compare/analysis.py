@@ -209,7 +209,8 @@ def summarise(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -> d
     versions = {json.dumps(r["versions"], sort_keys=True) for r in records.values()}
     codes = {}  # one fingerprint per code version: the same hashes from two checkouts are one version
     for r in records.values():
-        codes.setdefault(json.dumps(sweep.code_hashes(r["code"]), sort_keys=True), r["code"])
+        shared = {k: v for k, v in r["code"].items() if k in sweep.SHARED_PARTS}
+        codes.setdefault(json.dumps(sweep.code_hashes(shared), sort_keys=True), shared)
     return {"env_id": args.env_id, "env_kwargs": json.loads(args.env_kwargs), "budget": budget, "bin": bin_size,
             "window": window, "checkpoints": cps, "threshold": args.threshold, "bootstrap_reps": reps,
             "confidence": 0.95, "eval_episodes": args.eval_episodes, "eval_steps": args.eval_steps,

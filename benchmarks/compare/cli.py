@@ -187,11 +187,11 @@ def load_records(specs: list[CompareRun], out: Path, data_only: bool = False) ->
         print(f"WARNING: {len(other_config)} run(s) were made with another config than today's files give "
               f"(e.g. {other_config[0]}: hyperparameters or agent defaults changed since); shown as they were made")
     codes = sweep.code_versions(rec.get("code") for rec in records.values())
-    if data_only and (len(codes) > 1 or other_code):
-        print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env, the model "
-              f"files and the result-changing libraries; {len(other_code)} of {len(records)} differ from "
-              f"{'what a run' if other_code else 'nothing a run'} would use now (see 'code' in runs/*.json; records "
-              "from before fingerprint version 2 always do)")
+    if data_only and other_code:
+        print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env and the model "
+              f"files; {len(other_code)} of {len(records)} differ from what a run would use now in code, model "
+              "files or result-changing library versions (see 'code' in runs/*.json; records from before "
+              "fingerprint version 2 always do)")
     return records
 
 

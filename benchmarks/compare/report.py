@@ -145,8 +145,8 @@ def results_markdown(s: dict[str, Any]) -> str:
     other = s.get("runs_other_code")
     if other is None:  # a summary written before fingerprint version 2
         other = 0 if hashes == [sweep.code_hashes(s["code_now"])] else s["runs"]
-    lines += ["", "Made by (SHA-256 of the modules of esmc_agent and robotino_env a simulated run imports, of the "
-              "model files, of the result-changing library versions; `code` in runs/*.json): "
+    lines += ["", "Made by (SHA-256 of the modules of esmc_agent and robotino_env a simulated run imports and of "
+              "the model files; the result-changing library versions are in `code` in runs/*.json): "
               + "; ".join(", ".join(f"{k} {v}" for k, v in h.items()) for h in hashes)
               + ("." if not other else f". {other} of the {s['runs']} runs were made by other code, model files or "
                  "libraries than a run now would use (a run now would rerun them).")]

@@ -60,22 +60,89 @@ def test_resume_needs_same_config_same_code_and_every_file(tmp_path, capsys):
     assert "0 complete (skipped), 2 to run" in capsys.readouterr().out
 
 
-def test_code_fingerprint_covers_subpackages(tmp_path, monkeypatch):
+def test_code_fingerprint_covers_the_modules_a_run_imports_and_no_other(tmp_path, monkeypatch):
     pkg = tmp_path / "fakepkg"
     (pkg / "sub").mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("from .sub import kernels\n\ndef lazy():\n    from . import late\n")
     (pkg / "sub" / "__init__.py").write_text("")
     (pkg / "sub" / "kernels.py").write_text("X = 1\n")
+    (pkg / "late.py").write_text("Y = 1\n")  # imported inside a function only: still counts
+    (pkg / "twin.py").write_text("import fakepkg\nZ = 1\n")  # a REST client no simulated run imports
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(sweep, "CODE_PACKAGES", ("fakepkg",))
+    assert [p.relative_to(pkg).as_posix() for p in sweep.simulated_modules("fakepkg")] == [
+        "__init__.py", "late.py", "sub/__init__.py", "sub/kernels.py"]
     before = sweep.code_fingerprint()["fakepkg"]["sha256"]
-    (pkg / "sub" / "kernels.py").write_text("X = 2\n")  # a change in a subpackage (as esmc_agent/compiled/)
-    assert sweep.code_fingerprint()["fakepkg"]["sha256"] != before
-    (pkg / "sub" / "kernels.py").write_text("X = 1\n")
+    for f, text in [("sub/kernels.py", "X = 2\n"), ("late.py", "Y = 2\n")]:  # a change in a subpackage (as
+        (pkg / f).write_text(text)                                           # esmc_agent/compiled/), a lazy import
+        assert sweep.code_fingerprint()["fakepkg"]["sha256"] != before, f
+        (pkg / f).write_text(text.replace("2", "1"))
+    assert sweep.code_fingerprint()["fakepkg"]["sha256"] == before
+    (pkg / "twin.py").write_text("import fakepkg\nZ = 2  # the real robot's client changed\n")
+    (pkg / "server.py").write_text("S = 1\n")  # a new module nothing imports
     assert sweep.code_fingerprint()["fakepkg"]["sha256"] == before
     monkeypatch.undo()
     fp = sweep.code_fingerprint()
-    assert set(fp) == {"esmc_agent", "robotino_env"} and all(len(v["sha256"]) == 16 for v in fp.values())
+    assert set(fp) == {"esmc_agent", "robotino_env", "model", "libraries", "fingerprint"}
+    assert all(len(fp[k]["sha256"]) == 16 for k in ("esmc_agent", "robotino_env", "model", "libraries"))
+    names = {p.name for p in sweep.simulated_modules("robotino_env")}
+    assert {"__init__.py", "robotino_box.py", "wrappers.py", "drive.py"} <= names  # (wrappers: via benchmarks)
+
+
+@dataclass(frozen=True)
+class ModelRun(SquareRun):
+    """SquareRun on a scene of its own, as a comparison run with ``--env-kwargs '{"xml_file": ...}'``."""
+
+    xml: str = ""
+
+    def model_xml(self):
+        return self.xml or None
+
+    def execute(self, out: Path, progress=None) -> dict:
+        record = super().execute(out, progress)
+        record["code"] = sweep.code_fingerprint(self)
+        write_json(Path(out) / "runs" / f"{self.name}.json", record)
+        return record
+
+
+def test_resume_sees_the_model_files_and_mujocos_version(tmp_path, monkeypatch, capsys):
+    """A changed floor friction in a user's scene, a changed included robot file or another MuJoCo release
+    reruns the run; so does a record of fingerprint version 1 (before this check), which a replot still reads."""
+    import shutil
+
+    from robotino_env.assets_path import asset_path
+
+    scene_dir = tmp_path / "model"
+    shutil.copytree(asset_path("robotino"), scene_dir)
+    scene = scene_dir / "scene.xml"
+    assert [p.name for p in sweep.model_files(scene)] == ["scene.xml", "robotino.xml"]
+    assert [p.name for p in sweep.model_files()] == ["scene.xml", "robotino.xml"]  # the bundled scene
+    run = ModelRun(7, xml=str(scene))
+    out = tmp_path / "out"
+    sweep.execute([run], out, progress=False)
+    assert sweep.load_record(run, out) is not None
+    rec = json.loads((out / "runs" / "square7.json").read_text())
+    assert rec["code"]["model"]["path"] == str(scene.resolve()) and rec["code"]["model"]["files"] == 2
+    text = scene.read_text()
+    assert 'friction="0.5 0.005' in text
+    scene.write_text(text.replace('friction="0.5 0.005', 'friction="0.8 0.005', 1))  # another floor
+    assert sweep.load_record(run, out) is None
+    scene.write_text(text)
+    assert sweep.load_record(run, out) is not None
+    robot = scene_dir / "robotino.xml"
+    robot.write_text(robot.read_text().replace("</mujoco>", "<!-- retuned -->\n</mujoco>"))
+    assert sweep.load_record(run, out) is None  # a file the scene includes
+    sweep.execute([run], out, progress=False)
+    assert "0 complete (skipped), 1 to run" in capsys.readouterr().out
+    assert sweep.load_record(run, out) is not None
+    real = sweep._version
+    monkeypatch.setattr(sweep, "_version", lambda d, part: "4.2.0" if d == "mujoco" else real(d, part))
+    assert sweep.load_record(run, out) is None  # another MuJoCo release
+    monkeypatch.undo()
+    old = {k: v for k, v in rec["code"].items() if k in ("esmc_agent", "robotino_env")}  # version 1's record
+    (out / "runs" / "square7.json").write_text(json.dumps({**rec, "code": old}))
+    assert sweep.load_record(run, out) is None
+    assert sweep.load_record(run, out, data_only=("txt",)) is not None  # --replot still draws it
 
 
 def test_bad_backend_and_jobs(tmp_path):
@@ -85,17 +152,132 @@ def test_bad_backend_and_jobs(tmp_path):
         sweep.execute([SquareRun(1)], tmp_path, jobs=0)
 
 
+SLEEP_RUN = """
+import os, sys, time
+from dataclasses import dataclass
+from pathlib import Path
+
+from benchmarks import sweep
+from benchmarks.common import write_json, write_text
+
+
+@dataclass(frozen=True)
+class SleepRun:
+    n: int
+
+    @property
+    def name(self):
+        return f"sleep{self.n}"
+
+    def config(self):
+        return {"n": self.n}
+
+    def outputs(self):
+        return {"txt": f"{self.name}.txt"}
+
+    def execute(self, out, progress=None):
+        runs = Path(out) / "runs"
+        runs.mkdir(parents=True, exist_ok=True)
+        (runs / f"{self.name}.started").write_text(str(os.getpid()))
+        time.sleep(0.5 if self.n == 0 else 30.0)  # run 0 ends at once, the others take long
+        write_text(runs / f"{self.name}.txt", str(self.n))
+        record = {"complete": True, "config": self.config(), "code": sweep.code_fingerprint()}
+        write_json(runs / f"{self.name}.json", record)
+        return record
+
+
+if __name__ == "__main__":
+    sweep.execute([SleepRun(n) for n in range(6)], Path(sys.argv[1]), jobs=2, progress=False)
+"""
+
+
+def _interrupt_pool_sweep(tmp_path, signals: int):
+    """A process-pool sweep of 6 runs, 2 at a time, in a process group of its own; once run 0 has ended
+    and two long runs are running, SIGINT to the whole group (as a terminal's Ctrl-C), ``signals`` times."""
+    import signal
+    import subprocess
+    import time
+
+    (tmp_path / "sleeprun.py").write_text(SLEEP_RUN)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]), str(tmp_path)])}
+    proc = subprocess.Popen([sys.executable, "sleeprun.py", str(out)], cwd=tmp_path, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    runs = out / "runs"
+    deadline = time.monotonic() + 120
+    while not ((runs / "sleep0.json").exists() and len(list(runs.glob("*.started"))) >= 3):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(0.5)
+    workers = {int(p.read_text()) for p in runs.glob("*.started")}
+    for _ in range(signals):
+        os.killpg(proc.pid, signal.SIGINT)
+        time.sleep(0.2)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=20)  # the long runs would take 30 s each, the queued ones 60 s more
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise AssertionError("the sweep did not stop within 20 s of Ctrl-C")
+    return out, proc.returncode, err, time.monotonic() - t0, workers
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("signals", [1, 2])
+def test_ctrl_c_stops_a_process_pool_sweep_and_it_resumes(tmp_path, signals):
+    """Ctrl-C (once, or twice) cancels the queued runs and ends the running ones within seconds; the records
+    on disk stay valid and the same command reruns exactly the runs that had not finished."""
+    import importlib
+    import time
+
+    out, code, err, took, workers = _interrupt_pool_sweep(tmp_path, signals)
+    assert code != 0 and "interrupted (Ctrl-C)" in err and "resumes" in err, err[-2000:]
+    runs = out / "runs"
+    started = sorted(p.stem for p in runs.glob("*.started"))
+    assert started == ["sleep0", "sleep1", "sleep2"]  # no queued run started after the Ctrl-C
+    assert sorted(p.name for p in runs.glob("*.json")) == ["sleep0.json"]
+    time.sleep(1.0)
+    assert not [pid for pid in workers if _alive(pid)], "a worker outlived the Ctrl-C"
+    sys.path.insert(0, str(tmp_path))
+    try:
+        sleeprun = importlib.import_module("sleeprun")
+        todo = [r for r in (sleeprun.SleepRun(n) for n in range(6)) if sweep.load_record(r, out) is None]
+    finally:
+        sys.path.remove(str(tmp_path))
+        sys.modules.pop("sleeprun", None)
+    assert [r.n for r in todo] == [1, 2, 3, 4, 5]  # resume: run 0 is kept, everything else reruns
+
+
 ray = pytest.importorskip("ray", reason="the Ray backend needs the cluster extra")
 
 
 @pytest.fixture(scope="module")
 def local_ray():
+    """A Ray of the tests' own with 2 CPUs, started as the product starts one (``sweep.init_local_ray``),
+    so that a Ray cluster running on the machine (or ``RAY_ADDRESS`` pointing at one) is never joined."""
     import ray.cloudpickle
 
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    mp = pytest.MonkeyPatch()
+    mp.setenv("RAY_ADDRESS", "127.0.0.1:9")  # a cluster that is not there: joining it would fail
+    try:
+        sweep.init_local_ray(2, include_dashboard=False, log_to_driver=False)
+    finally:
+        mp.undo()
     yield
     ray.shutdown()
+
+
+def test_the_tests_ray_is_a_local_one_of_two_cpus(local_ray):
+    """Joining a running cluster (``ray start --head --num-cpus 1``) would give its CPUs, or fail."""
+    assert ray.cluster_resources().get("CPU") == 2
 
 
 def test_ray_sweep_equals_the_process_pool(local_ray, tmp_path):

@@ -1,13 +1,15 @@
-"""eSMC against Stable-Baselines3 PPO and DQN (and a random policy) on RobotinoBox-v1, while learning.
+"""eSMC against model-free episodic control, Stable-Baselines3 PPO and DQN (and a random policy) on
+RobotinoBox-v1, while learning.
 
-    python -m benchmarks.compare --quick                  # smoke run, about a minute
+    python -m benchmarks.compare --quick                  # smoke run: 26 runs, 1.5-3 min on 2 cores (README)
     python -m benchmarks.compare --jobs 2                 # the full comparison (all agents, 10 seeds, 50,000 steps)
     python -m benchmarks.compare --agents esmc ppo --steps 100000 --seeds 5
     python -m benchmarks.compare --replot                 # tables and figures again, from the saved data
     python -m benchmarks.compare --evaluate results/compare   # the saved models, frozen, evaluated again
     python -m benchmarks.compare --backend ray --address auto --jobs 64   # on a Ray cluster
 
-Agents: ``esmc`` (correlation metric), ``esmc-euclidean``, ``esmc-exact`` (the paper's defaults), ``ppo``
+Agents: ``esmc`` (correlation metric), ``esmc-euclidean``, ``esmc-exact`` (the paper's defaults), ``mfec``
+(model-free episodic control, Blundell et al. 2016, with a windowed write-back: ``benchmarks/mfec.py``), ``ppo``
 and ``dqn`` (SB3, hyperparameters in ``benchmarks/hyperparams/*.yml``, RL Zoo layout: ``zoo`` = the RL
 Zoo's tuned CartPole values, ``default`` = SB3's defaults, both by default; ``--hyperparams
 ppo=FILE`` for your own), ``random``. The baselines run on the plain observation and on
@@ -19,7 +21,7 @@ s + 1000 i), so every agent starts from the same pose.
 Fair checkpoints: SB3's schedules (exploration, learning-rate decay, learning starts) stretch over the
 run's budget, so at each checkpoint below the budget (``--checkpoints``, default 1,200 = 10 min and
 9,600 = the paper's 80 min) the SB3 agents get runs of their own with that budget (``--no-fitted``:
-none; those checkpoints are then marked schedule-bound). The eSMC and random have no schedule: their
+none; those checkpoints are then marked schedule-bound). The eSMC, MFEC and random have no schedule: their
 checkpoints come from the long run, which equals a run of that budget.
 
 Measured while learning, at every env step: collision rate (share of steps with the bumper pressed),
@@ -38,8 +40,10 @@ Output in ``--out`` (default ``results/compare``; ``results/compare-quick`` with
 ``runs/<env>__<agent>__<input>__<hyperparams>__seed<s>__<budget>.csv`` (binned curves), ``.json`` (config,
 code hash, evaluation, wall times, versions; written last), ``.model<step>.zip`` (SB3 zip or eSMC zip),
 ``sweep.json`` (the analysis settings, reused by ``--replot``), ``summary.json``, ``results.md``,
-``curves.png``, ``profile.png``. A run whose files are complete, with the same config and the same code
-(SHA-256 of ``esmc_agent`` and ``robotino_env``), is skipped: an interrupted comparison resumes. Wall
+``curves.png``, ``profile.png``. A run whose files are complete, with the same config and the same
+fingerprint (the modules of ``esmc_agent`` and ``robotino_env`` a simulated run imports, the model
+files, the result-changing library versions: ``benchmarks.sweep.code_fingerprint``), is skipped: an
+interrupted comparison (Ctrl-C included) resumes. Wall
 times leave out the one-off warm-up (imports, the eSMC's numba compile), which is reported apart.
 
 Backends: ``--backend process`` (default) runs ``--jobs`` runs at a time in spawned processes with a

@@ -58,7 +58,8 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
     p.add_argument("--eval-episodes", type=int, help=f"frozen-evaluation episodes per checkpoint (default {d.eval_episodes})")
     p.add_argument("--eval-steps", type=int, help=f"steps per evaluation episode (default {d.eval_steps})")
     p.add_argument("--bootstrap-reps", type=int, help=f"bootstrap resamples (default {d.bootstrap_reps})")
-    p.add_argument("--quick", action="store_true", help="smoke run: tiny budget, 2 seeds, well under a minute")
+    p.add_argument("--quick", action="store_true", help="smoke run: tiny budget, 2 seeds, 26 runs (1.5-3 minutes on an idle "
+                                                            "2-core machine; the first run compiles the eSMC's kernels)")
     p.add_argument("--replot", action="store_true",
                    help="tables and figures again from the saved runs, with the settings they were made with")
     p.add_argument("--evaluate", type=Path, metavar="DIR",
@@ -105,7 +106,7 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
             keep.update({"reeval_episodes": given.get("eval_episodes"), "reeval_steps": given.get("eval_steps")})
             for k in ("reeval_episodes", "reeval_steps"):
                 if keep[k] is not None and keep[k] < 1:
-                    p.error(f"--{k[7:].replace('_', '-')} must be at least 1")
+                    p.error(f"--eval-{k[len('reeval_'):]} must be at least 1")
         return replace(base, **keep, replot=ns["replot"], evaluate=ns["evaluate"])
     args = replace(d, **{**(QUICK if ns["quick"] else {}), **given}, quick=ns["quick"])
     for f in ("steps", "seeds", "jobs", "window", "bin", "eval_episodes", "eval_steps", "bootstrap_reps"):
@@ -113,6 +114,8 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
             p.error(f"--{f.replace('_', '-')} must be at least 1")
     if args.first_seed < 0:
         p.error("--first-seed must be at least 0")
+    if any(c < 1 for c in args.checkpoints):
+        p.error(f"--checkpoints are env steps and must be at least 1, got {' '.join(map(str, args.checkpoints))}")
     if not 0 < args.threshold < 1:
         p.error("--threshold must be a collision rate between 0 and 1")
     if args.steps % args.bin:
@@ -170,24 +173,25 @@ def load_records(specs: list[CompareRun], out: Path, data_only: bool = False) ->
         whatever config today's files would give them, and whether or not their models are there (the
         repository keeps the data, not the models); a warning says where code or config differ.
     """
-    code = sweep.code_fingerprint()
-    records, other_config = {}, []
+    records, other_config, other_code = {}, [], []
     for run in specs:
-        rec = sweep.load_record(run, out, code, data_only=("csv",) if data_only else None,
-                                check_config=not data_only)
+        rec = sweep.load_record(run, out, data_only=("csv",) if data_only else None, check_config=not data_only)
         if rec is not None:
             rec["curve"] = read_csv(out / "runs" / run.outputs()["csv"])
             records[run] = rec
             if rec["config"] != run.config():
                 other_config.append(run.name)
+            if data_only and not sweep.same_code(rec, run=run):
+                other_code.append(run.name)
     if data_only and other_config:
         print(f"WARNING: {len(other_config)} run(s) were made with another config than today's files give "
               f"(e.g. {other_config[0]}: hyperparameters or agent defaults changed since); shown as they were made")
     codes = sweep.code_versions(rec.get("code") for rec in records.values())
-    now = sweep.code_hashes(code)
-    if data_only and (len(codes) > 1 or (codes and now not in codes)):
-        print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env, "
-              f"{'none of them' if now not in codes else 'not all of them'} the code now (see 'code' in runs/*.json)")
+    if data_only and other_code:
+        print(f"WARNING: the runs were made by {len(codes)} version(s) of esmc_agent/robotino_env and the model "
+              f"files; {len(other_code)} of {len(records)} differ from what a run would use now in code, model "
+              "files or result-changing library versions (see 'code' in runs/*.json; records from before "
+              "fingerprint version 2 always do)")
     return records
 
 
@@ -198,9 +202,14 @@ def write_report(records: dict[CompareRun, dict[str, Any]], args: CompareArgs) -
     write_json(out / "versions.json", summary["versions"])
     md = write_text(out / "results.md", results_markdown(summary))
     plot_curves(summary, out / "curves.png")
+    figures = [out / "curves.png"]
+    fitted = [h for h in summary["speed_horizons"] if h < summary["budget"]]
+    if fitted:
+        plot_curves(summary, out / "curves_fitted.png", horizon=fitted[-1])
+        figures.append(out / "curves_fitted.png")
     plot_profiles(summary, out / "profile.png")
     print_table(summary)
-    print(f"\nwrote {md}, {out / 'curves.png'}, {out / 'profile.png'}, {out / 'summary.json'}, {out / 'runs'}/")
+    print(f"\nwrote {md}, {', '.join(map(str, figures))}, {out / 'profile.png'}, {out / 'summary.json'}, {out / 'runs'}/")
     return summary
 
 

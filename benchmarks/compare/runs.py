@@ -86,6 +86,10 @@ class CompareRun:
             from esmc_agent import ESMCConfig
 
             return ESMCConfig(metric=ESMC_METRICS[self.agent], seed=self.seed).to_dict()
+        if self.agent == "mfec":
+            from benchmarks.mfec import MFECConfig
+
+            return MFECConfig(seed=self.seed).to_dict()
         return {}
 
     def config(self) -> dict[str, Any]:
@@ -105,6 +109,16 @@ class CompareRun:
         """The curve holds every bin."""
         with open(Path(out) / "runs" / self.outputs()["csv"]) as f:
             return sum(1 for _ in f) - 1 == self.steps // self.bin
+
+    def model_xml(self) -> str | None:
+        """The MJCF scene its env loads: a user's ``xml_file`` in ``env_kwargs``, or None for the bundled
+        one (the resume fingerprint hashes it and the files it names)."""
+        return json.loads(self.env_kwargs).get("xml_file")
+
+    def libraries(self) -> tuple[tuple[str, str], ...]:
+        """Libraries whose version changes this run's numbers beyond ``sweep.RESULT_LIBRARIES``: for SB3
+        agents stable-baselines3 (exactly: a bug fix changes the learner) and torch (by feature release)."""
+        return (("stable-baselines3", "exact"), ("torch", "minor")) if self.agent in SB3_ALGOS else ()
 
     def execute(self, out: Path, progress: int | Callable[[int, int], None] | None = None) -> dict[str, Any]:
         return run_one(self, out, progress)
@@ -127,7 +141,7 @@ def run_specs(args: CompareArgs, must_exist: bool = True) -> list[CompareRun]:
             if agent in SB3_ALGOS:
                 combos = [(inp, hp) for hp in args.hp_sets for inp in args.inputs]
             else:
-                combos = [("plain", "paper" if agent in ESMC_METRICS else "none")]
+                combos = [("plain", "none" if agent == "random" else "paper")]
             for inp, hp in combos:
                 budgets = [(budget, tuple(cps))]
                 if args.fitted and agent in SB3_ALGOS:
@@ -225,6 +239,23 @@ def run_one(run: CompareRun, out: Path | str, progress: int | Callable[[int, int
             agent.learn(run.steps, callback=on_step)  # resets the env with seed=run.seed first
             metrics = StepMetrics.from_esmc_log(agent.log.as_arrays())
             extra = {"esmc_memory_sizes": agent.memory_sizes().tolist()}
+        elif run.agent == "mfec":
+            from benchmarks.mfec import MFECAgent, MFECConfig
+
+            agent = MFECAgent(make_env(run.env_id, "plain", env_kwargs=env_kwargs),
+                              MFECConfig(**run.agent_params()))
+
+            def on_mfec_step(obs, reward) -> None:
+                nonlocal save_s
+                metrics.add(obs, reward)
+                bar.update()
+                if metrics.n in run.eval_at:
+                    ts = time.perf_counter()
+                    atomic_write(runs / run.model_file(metrics.n), lambda p: agent.save(p))
+                    save_s += time.perf_counter() - ts
+
+            agent.learn(run.steps, callback=on_mfec_step)  # resets the env with seed=run.seed first
+            extra = {"mfec_table_sizes": agent.table_sizes()}
         elif run.agent == "random":
             agent = RandomAgent(make_env(run.env_id, "plain", env_kwargs=env_kwargs), seed=run.seed)
 
@@ -270,7 +301,7 @@ def run_one(run: CompareRun, out: Path | str, progress: int | Callable[[int, int
 
     _write_csv(runs / run.outputs()["csv"], metrics.bins(run.bin))
     record = {
-        "complete": True, "name": run.name, "config": run.config(), "code": sweep.code_fingerprint(),
+        "complete": True, "name": run.name, "config": run.config(), "code": sweep.code_fingerprint(run),
         "n_envs": n_envs, "eval": ev, "extra": extra,
         "wall_time_s": {"warmup": warmup, "learn": t_learn, "save": save_s, "eval": t_eval,
                         "total": t_learn + save_s + t_eval},
@@ -300,6 +331,10 @@ def _policy(run: CompareRun, step: int, runs: Path, mode: str):
         from esmc_agent import ESMCAgent
 
         return ESMCAgent.load(path).predict  # its evaluation generator is saved with it
+    if run.agent == "mfec":
+        from benchmarks.mfec import MFECAgent
+
+        return MFECAgent.load(path, seed=seed).predict  # epsilon-greedy draws of the stochastic mode
     from stable_baselines3 import DQN, PPO
     from stable_baselines3.common.utils import set_random_seed
 
@@ -336,11 +371,11 @@ def evaluate_saved(args: CompareArgs, specs: list[CompareRun], out: Path, episod
     code = sweep.code_fingerprint()
     results, same, differ, missing, other_code = {}, 0, [], [], []
     for run in tqdm(specs, desc="evaluate", unit="run", disable=not args.progress or None):
-        record = sweep.load_record(run, out, code, data_only=tuple(run.outputs()))  # the models; any code
+        record = sweep.load_record(run, out, data_only=tuple(run.outputs()))  # the models; any code
         if record is None:
             missing.append(run.name)
             continue
-        if not sweep.same_code(record, code):
+        if not sweep.same_code(record, run=run):
             other_code.append(run.name)
         results[run.name] = {}
         for c in run.eval_at:

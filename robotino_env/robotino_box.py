@@ -21,6 +21,7 @@ from mujoco import rollout
 from robotino_env._checks import as_number, check_real
 from robotino_env.assets_path import asset_path
 from robotino_env.drive import DRIVE_BOUNDS, INTEGRATORS, Drive, get_drive, ramp_share
+from robotino_env.epoch import epoch_samples
 from robotino_env.robot import (  # noqa: F401 (the old names stay importable from here)
     ACTION_DIRECTIONS,
     ACTION_NAMES,
@@ -38,7 +39,7 @@ from robotino_env.robot import (  # noqa: F401 (the old names stay importable fr
 )
 from robotino_env.robot import OBS_HIGH as _OBS_HIGH
 from robotino_env.robot import OBS_LOW as _OBS_LOW
-from robotino_env.sensors import ir_voltage, motor_current
+from robotino_env.sensors import ir_voltage, motor_current  # noqa: F401 (importable from here, as before)
 
 WALL_THICKNESS = 0.05
 WALL_HEIGHT = 0.25
@@ -755,27 +756,14 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
             nstep=nstep,
         )  # leaves self.data in the final state, as nstep mj_step calls would
         self._check_physics(nstep)
-        raw = self._sensordata[0, :nstep]
-        np.abs(raw[:, 1:4], out=raw[:, 1:4])  # |wheel torque|
-        raw[:, 7:16] = ir_voltage(raw[:, 7:16])
         n = nstep // self.n_substeps
-        samples = self._samples
-        samples[0] = samples[-1]
-        new = samples[1 : n + 1]
-        np.mean(raw[:, :16].reshape(n, self.n_substeps, 16), axis=1, out=new)
-        if self.drive.current_per_speed > 0.0:  # no-load current from the mean |wheel speed|
-            speed = np.abs(raw[:, 16:19]).reshape(n, self.n_substeps, 3).mean(axis=1)
-            offset = self.current_offset + self.drive.current_per_speed * speed
-        else:
-            offset = self.current_offset
-        new[:, 1:4] = motor_current(new[:, 1:4], offset, self.torque_constant, GEAR)
-        if self.sensor_noise:
-            noise = self.np_random.standard_normal((n, 15))
-            new[:, 1:7] += noise[:, :6] * self._noise_sigma
-            new[:, 7:16] *= 1.0 + self.ir_noise * noise[:, 6:]
-        new[:, 0] = new[:, 0] > self.bumper_threshold
-        np.clip(new, _OBS_LOW, _OBS_HIGH, out=new)
-        return new
+        noise = self.np_random.standard_normal((1, n, 15)) if self.sensor_noise else None
+        return epoch_samples(  # the post-processing the vector env shares (robotino_env.epoch)
+            self._sensordata[:, :nstep], self._samples[None], self.n_substeps,
+            current_offset=self.current_offset, current_per_speed=self.drive.current_per_speed,
+            torque_constant=self.torque_constant, bumper_threshold=self.bumper_threshold,
+            noise=noise, noise_sigma=self._noise_sigma, ir_noise=self.ir_noise,
+        )[0]  # fmt: skip
 
     def _check_physics(self, nstep: int) -> None:
         """Raise SimulationError if MuJoCo warned during the rollout or the state is not physical.

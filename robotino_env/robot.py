@@ -95,10 +95,11 @@ def epoch_observation(samples: np.ndarray) -> np.ndarray:
     """An epoch's observation from its 10 Hz samples (n, channels), in CHANNEL_NAMES order.
 
     Each channel's mean over the samples, but the bumper (column 0) is the last sample's, so that
-    leaving a wall is not punished; float32.
+    leaving a wall is not punished; float32. A batch (k, n, channels) gives (k, channels), row by
+    row the same numbers (the vector env's robots).
     """
-    obs = samples.mean(axis=0).astype(np.float32)
-    obs[0] = samples[-1, 0]
+    obs = samples.mean(axis=-2).astype(np.float32)
+    obs[..., 0] = samples[..., -1, 0]
     return obs
 
 
@@ -131,6 +132,28 @@ def utility_terms(
         motor_inc = np.minimum(np.maximum(steps.max(axis=0), 0.0), 2.0)
         terms["motor_avg"] = -w["motor_avg"] * float(motor_avg.sum())
         terms["motor_inc"] = -w["motor_inc"] * float(motor_inc.sum())
+    terms["accel"] = -w["accel"] * d_accel
+    return terms
+
+
+def utility_terms_batch(
+    bumper: np.ndarray, currents: np.ndarray | None, accels: np.ndarray, accel_unit: float = G0
+) -> dict[str, np.ndarray]:
+    """:func:`utility_terms` of k epochs at once, as float64 arrays (k,): the vector env's robots.
+
+    ``bumper`` (k,), ``currents`` and ``accels`` (k, 1 + n_samples, 3), rows as in
+    :func:`utility_terms`. Every array operation is the one :func:`utility_terms` does on a row, so
+    each robot's terms equal its single env's bit for bit (``tests/test_vector.py``).
+    """
+    w = UTILITY_WEIGHTS
+    d_accel = np.minimum(np.abs(accels[:, 1:] - accels[:, :-1]).max(axis=(1, 2)) / accel_unit, 2.0)
+    terms = {"bumper": -w["bumper"] * np.asarray(bumper, dtype=np.float64)}
+    if currents is not None:
+        motor_avg = np.minimum(np.maximum(currents[:, 1:].mean(axis=1), 0.0), 2.0)
+        steps = currents[:, 1:] - currents[:, :-1]
+        motor_inc = np.minimum(np.maximum(steps.max(axis=1), 0.0), 2.0)
+        terms["motor_avg"] = -w["motor_avg"] * motor_avg.sum(axis=1)
+        terms["motor_inc"] = -w["motor_inc"] * motor_inc.sum(axis=1)
     terms["accel"] = -w["accel"] * d_accel
     return terms
 

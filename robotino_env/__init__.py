@@ -31,6 +31,8 @@ for _version in ("v0", "v1"):
         gym.register(
             id=f"RobotinoBox-{_version}",
             entry_point="robotino_env.robotino_box:RobotinoBoxEnv",
+            # gym.make_vec(id, num_envs=N): N robots in one native VectorEnv (robotino_env.vector)
+            vector_entry_point="robotino_env.vector:RobotinoBoxVectorEnv",
             max_episode_steps=9600,  # the paper's 80 minutes of 0.5 s epochs
             kwargs={"drive": _version},
         )

@@ -58,12 +58,3 @@ def epoch_samples(
     np.clip(new, OBS_LOW, OBS_HIGH, out=new)
     return new
 
-
-def epoch_observations(new: np.ndarray) -> np.ndarray:
-    """The observations (k, 16) of ``k`` epochs from their samples (k, n, 16): ``robot.epoch_observation`` per row.
-
-    Each channel's mean over the samples, the bumper the last sample's; float32.
-    """
-    obs = new.mean(axis=1).astype(np.float32)
-    obs[:, 0] = new[:, -1, 0]
-    return obs

@@ -41,7 +41,7 @@ from robotino_env.epoch import epoch_samples
 from robotino_env.robot import epoch_observation, utility_terms_batch
 from robotino_env.robotino_box import _STATE_SPEC, RobotinoBoxEnv, SimulationError
 
-__all__ = ["RobotinoBoxVectorEnv", "default_threads"]
+__all__ = ["RobotinoBoxVectorEnv", "default_threads", "reset_mask", "robot_seeds"]
 
 _ACTIONS = "an integer in 0..3 (0 forward, 1 backward, 2 left, 3 right)"
 _TERMS = ("bumper", "motor_avg", "motor_inc", "accel")
@@ -54,6 +54,30 @@ def default_threads() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # macOS, Windows
         return max(1, os.cpu_count() or 1)
+
+
+def robot_seeds(seed: Any, n: int) -> list[int | None]:
+    """Each robot's seed from ``reset(seed=...)``, as ``SyncVectorEnv`` makes them: None, s + i, or the list."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+        return [int(seed) + i for i in range(n)]
+    if isinstance(seed, (list, tuple)):
+        if len(seed) != n:
+            raise ValueError(f"a list of seeds needs one seed per robot ({n}), got {len(seed)}")
+        return list(seed)
+    raise TypeError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}")
+
+
+def reset_mask(options: dict[str, Any] | None, n: int) -> tuple[np.ndarray | None, dict[str, Any] | None]:
+    """``options["reset_mask"]`` checked as ``SyncVectorEnv`` checks it (or None), and the other options."""
+    if options is None or "reset_mask" not in options:
+        return None, options
+    options = dict(options)
+    mask = options.pop("reset_mask")
+    if not isinstance(mask, np.ndarray) or mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
+        raise ValueError(f'options["reset_mask"] must be a numpy bool array of shape ({n},) with a True, got {mask!r}')
+    return mask, options or None
 
 
 def _robots(idx: Any) -> str:
@@ -149,26 +173,13 @@ class RobotinoBoxVectorEnv(VectorEnv):
         (robot i: s + i) or a list of one seed per robot. The other options go to every robot's reset.
         """
         n = self.num_envs
-        if seed is None:
-            seeds: list = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
-            seeds = [int(seed) + i for i in range(n)]
-        elif isinstance(seed, (list, tuple)):
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"a list of seeds needs one seed per robot ({n}), got {len(seeds)}")
-        else:
-            raise TypeError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}")
-        mask = np.ones(n, dtype=np.bool_)
-        if options is not None and "reset_mask" in options:
-            options = dict(options)
-            mask = options.pop("reset_mask")
-            if not isinstance(mask, np.ndarray) or mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
-                raise ValueError(f'options["reset_mask"] must be a numpy bool array of shape ({n},) with a True, got {mask!r}')
-            if not options:
-                options = None
+        seeds = robot_seeds(seed, n)
+        mask, options = reset_mask(options, n)
+        if mask is not None:
             if self._needs_reset and not mask.all():
                 raise ResetNeeded("the first reset() must reset every robot (no reset_mask)")
+        else:
+            mask = np.ones(n, dtype=np.bool_)
         obs = np.zeros((n, *self.single_observation_space.shape), dtype=self.single_observation_space.dtype)
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):

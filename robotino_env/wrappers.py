@@ -14,7 +14,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["DistractorChannels", "QuantizeObservation", "SensorFailure", "ir_feature"]
+__all__ = ["DistractorChannels", "QuantizeObservation", "SensorFailure", "VectorDistractorChannels",
+           "VectorQuantizeObservation", "VectorSensorFailure", "ir_feature"]
 
 
 def ir_feature(volts: np.ndarray) -> np.ndarray:
@@ -110,9 +111,10 @@ class QuantizeObservation(gym.ObservationWrapper):
         return np.where(self._log, ir_feature(values), lin)
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
+        """The quantized observation; a batch (k, d) of observations gives (k, d), row by row the same."""
         obs = np.array(observation, dtype=self.observation_space.dtype, copy=True)
-        x = self.feature(obs[self.channels].astype(np.float64))
-        obs[self.channels] = np.minimum(np.floor(x * self.levels), self.levels - 1)
+        x = self.feature(obs[..., self.channels].astype(np.float64))
+        obs[..., self.channels] = np.minimum(np.floor(x * self.levels), self.levels - 1)
         return obs
 
 
@@ -168,18 +170,29 @@ class SensorFailure(gym.Wrapper):
         return self.start <= self.elapsed < self.end
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None:  # a stream of its own, apart from the env's (seeded with the same seed)
-            self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x5F41,)))
-        if self.per_episode:
-            self.elapsed = 0.0
+        self._before_reset(seed)
         obs, info = self.env.reset(seed=seed, options=options)
-        self._last_good = float(obs[self.channel])
-        info["sensor_failure"] = False
-        return obs, info
+        return self._after_reset(obs, info)
 
     def step(self, action: Any):
         failing = self.failing
         obs, reward, terminated, truncated, info = self.env.step(action)
+        obs, info = self._after_step(failing, obs, info)
+        return obs, reward, terminated, truncated, info
+
+    # the wrapper's logic, which VectorSensorFailure runs per robot
+    def _before_reset(self, seed: int | None) -> None:
+        if seed is not None:  # a stream of its own, apart from the env's (seeded with the same seed)
+            self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x5F41,)))
+        if self.per_episode:
+            self.elapsed = 0.0
+
+    def _after_reset(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]]:
+        self._last_good = float(obs[self.channel])
+        info["sensor_failure"] = False
+        return obs, info
+
+    def _after_step(self, failing: bool, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]]:
         self.elapsed += self.step_seconds
         if failing:
             obs = np.array(obs, copy=True)
@@ -192,7 +205,7 @@ class SensorFailure(gym.Wrapper):
         else:
             self._last_good = float(obs[self.channel])
         info["sensor_failure"] = failing
-        return obs, reward, terminated, truncated, info
+        return obs, info
 
 
 class DistractorChannels(gym.ObservationWrapper):
@@ -228,9 +241,12 @@ class DistractorChannels(gym.ObservationWrapper):
         self._rng = np.random.default_rng()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self._before_reset(seed)
+        return super().reset(seed=seed, options=options)
+
+    def _before_reset(self, seed: int | None) -> None:
         if seed is not None:  # a stream of its own, apart from the env's (seeded with the same seed)
             self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0xD157,)))
-        return super().reset(seed=seed, options=options)
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
         if self.distribution == "uniform":
@@ -238,3 +254,136 @@ class DistractorChannels(gym.ObservationWrapper):
         else:
             extra = np.clip(self._rng.normal(0.5, 1.0 / 6.0, self.n), 0.0, 1.0)
         return np.concatenate([np.asarray(observation), extra.astype(self.observation_space.dtype)])
+
+
+# ---------------------------------------------------------------------- on a vector env
+# Each vector wrapper runs the single wrapper's own code: QuantizeObservation's on the whole batch
+# (it is stateless and takes (k, d)), SensorFailure's and DistractorChannels' once per robot, each
+# robot with its own clock and generator, so that robot i of the wrapped vector env is env i of a
+# SyncVectorEnv of wrapped single envs, bit for bit (tests/test_vector_wrappers.py).
+
+
+class _RobotView(gym.Env):
+    """One robot of a vector env as the single wrappers see an env: its spaces, channel names and dt."""
+
+    def __init__(self, env: gym.vector.VectorEnv) -> None:
+        self.observation_space = env.single_observation_space
+        self.action_space = env.single_action_space
+        base = env.unwrapped
+        if hasattr(base, "channel_names"):
+            self.channel_names = tuple(base.channel_names)
+        if hasattr(base, "dt"):
+            self.dt = base.dt
+
+
+def _next_step_autoreset(env: gym.vector.VectorEnv) -> None:
+    mode = env.metadata.get("autoreset_mode")
+    if mode is not gym.vector.AutoresetMode.NEXT_STEP:
+        raise ValueError(f"needs a vector env with the next-step autoreset (AutoresetMode.NEXT_STEP), got {mode!r}")
+
+
+class VectorQuantizeObservation(gym.vector.VectorObservationWrapper):
+    """:class:`QuantizeObservation` on every robot of a vector env (same arguments)."""
+
+    def __init__(self, env: gym.vector.VectorEnv, levels: int, channels: Sequence[str | int] | str | int | None = None,
+                 scale: str = "auto") -> None:  # fmt: skip
+        super().__init__(env)
+        self.robot = QuantizeObservation(_RobotView(env), levels, channels, scale)
+        self.levels, self.channels = self.robot.levels, self.robot.channels
+        self.single_observation_space = self.robot.observation_space
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, env.num_envs)
+
+    def observations(self, observations: np.ndarray) -> np.ndarray:
+        return self.robot.observation(observations)
+
+
+class VectorSensorFailure(gym.vector.VectorWrapper):
+    """:class:`SensorFailure` on every robot of a vector env (same arguments): a clock and a generator per robot.
+
+    ``reset(seed=s)`` seeds robot i's generator with s + i (a list: one each), as a SyncVectorEnv of
+    wrapped envs does; a robot's autoreset restarts its clock where ``per_episode=True``.
+    ``info["sensor_failure"]`` is a bool per robot.
+    """
+
+    def __init__(self, env: gym.vector.VectorEnv, channel: str | int, start: float, end: float, mode: str = "random",
+                 per_episode: bool = False) -> None:  # fmt: skip
+        _next_step_autoreset(env)
+        super().__init__(env)
+        self.robots = [SensorFailure(_RobotView(env), channel, start, end, mode, per_episode) for _ in range(env.num_envs)]
+        self.channel = self.robots[0].channel
+        self._autoreset = np.zeros(env.num_envs, dtype=np.bool_)
+        self._last = np.zeros(env.observation_space.shape, dtype=env.observation_space.dtype)
+
+    @property
+    def failing(self) -> np.ndarray:
+        """Per robot: whether its next step falls inside the failure window."""
+        return np.array([r.failing for r in self.robots])
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        from robotino_env.vector import reset_mask, robot_seeds
+
+        n = self.num_envs
+        seeds, (mask, _) = robot_seeds(seed, n), reset_mask(options, n)
+        mask = np.ones(n, dtype=np.bool_) if mask is None else mask
+        for i in np.flatnonzero(mask):
+            self.robots[i]._before_reset(seeds[i])
+        obs, infos = self.env.reset(seed=seed, options=options)
+        obs = np.array(obs, copy=True)
+        for i in np.flatnonzero(mask):
+            obs[i] = self.robots[i]._after_reset(obs[i], {})[0]
+        obs[~mask] = self._last[~mask]  # the robots not reset keep their last observation, as returned
+        infos["sensor_failure"], infos["_sensor_failure"] = np.zeros(n, dtype=np.bool_), mask.copy()
+        self._autoreset[mask] = False
+        self._last[:] = obs
+        return obs, infos
+
+    def step(self, actions: Any):
+        failing, resetting = self.failing, self._autoreset.copy()
+        obs, rewards, terminated, truncated, infos = self.env.step(actions)
+        obs = np.array(obs, copy=True)
+        flags = np.zeros(self.num_envs, dtype=np.bool_)
+        for i, robot in enumerate(self.robots):
+            if resetting[i]:  # this step reset the robot: the single wrapper's reset()
+                robot._before_reset(None)
+                obs[i] = robot._after_reset(obs[i], {})[0]
+            else:
+                obs[i], info = robot._after_step(bool(failing[i]), obs[i], {})
+                flags[i] = info["sensor_failure"]
+        infos["sensor_failure"], infos["_sensor_failure"] = flags, np.ones(self.num_envs, dtype=np.bool_)
+        self._autoreset = np.logical_or(terminated, truncated)
+        self._last[:] = obs
+        return obs, rewards, terminated, truncated, infos
+
+
+class VectorDistractorChannels(gym.vector.VectorWrapper):
+    """:class:`DistractorChannels` on every robot of a vector env (same arguments): a generator per robot,
+    seeded s + i by ``reset(seed=s)`` (a list: one each)."""
+
+    def __init__(self, env: gym.vector.VectorEnv, n: int, distribution: str = "uniform") -> None:
+        _next_step_autoreset(env)
+        super().__init__(env)
+        self.robots = [DistractorChannels(_RobotView(env), n, distribution) for _ in range(env.num_envs)]
+        self.n, self.distribution = self.robots[0].n, distribution
+        self.channel_names = self.robots[0].channel_names
+        self.single_observation_space = self.robots[0].observation_space
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, env.num_envs)
+        self._last = np.zeros(self.observation_space.shape, dtype=self.observation_space.dtype)
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        from robotino_env.vector import reset_mask, robot_seeds
+
+        n = self.num_envs
+        seeds, (mask, _) = robot_seeds(seed, n), reset_mask(options, n)
+        mask = np.ones(n, dtype=np.bool_) if mask is None else mask
+        for i in np.flatnonzero(mask):
+            self.robots[i]._before_reset(seeds[i])
+        obs, infos = self.env.reset(seed=seed, options=options)
+        for i in np.flatnonzero(mask):  # the robots not reset keep their last observation
+            self._last[i] = self.robots[i].observation(obs[i])
+        return self._last.copy(), infos
+
+    def step(self, actions: Any):
+        obs, rewards, terminated, truncated, infos = self.env.step(actions)
+        out = np.stack([robot.observation(o) for robot, o in zip(self.robots, obs)])
+        self._last[:] = out
+        return out, rewards, terminated, truncated, infos

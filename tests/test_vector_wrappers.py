@@ -1,0 +1,92 @@
+"""The wrappers on the vector env (issue 23): robot i of the wrapped RobotinoBoxVectorEnv is env i of a
+SyncVectorEnv of wrapped single envs, bit for bit, through the single wrappers' own code.
+
+A 9-epoch time limit makes the comparison cross autoresets (the clock of ``per_episode=True``
+restarts there). Planted and caught (each once, then reverted): the failure clock not restarted at
+an autoreset, robot i's generator seeded with s instead of s + i, the distractors of the robots not
+in a reset_mask drawn anew.
+"""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import SyncVectorEnv
+
+import robotino_env  # noqa: F401
+from robotino_env.vector import RobotinoBoxVectorEnv
+from robotino_env.wrappers import (
+    DistractorChannels,
+    QuantizeObservation,
+    SensorFailure,
+    VectorDistractorChannels,
+    VectorQuantizeObservation,
+    VectorSensorFailure,
+)
+from test_vector import assert_same
+
+
+@pytest.fixture(autouse=True)
+def _quiet(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        yield
+
+
+STACKS = {  # (single wrappers, vector wrappers), applied innermost first
+    "quantize3": ([lambda e: QuantizeObservation(e, 3)], [lambda v: VectorQuantizeObservation(v, 3)]),
+    "all3+distractors": (
+        [lambda e: QuantizeObservation(e, 3, channels=range(16)), lambda e: DistractorChannels(e, 4, "normal")],
+        [lambda v: VectorQuantizeObservation(v, 3, channels=range(16)), lambda v: VectorDistractorChannels(v, 4, "normal")],
+    ),
+    "failure-random-per-episode": ([lambda e: SensorFailure(e, "IR1", 1.0, 3.0, per_episode=True)],
+                                   [lambda v: VectorSensorFailure(v, "IR1", 1.0, 3.0, per_episode=True)]),
+    "failure-stuck+distractors": (
+        [lambda e: SensorFailure(e, "IR3", 2.0, 9.0, mode="stuck"), lambda e: DistractorChannels(e, 2)],
+        [lambda v: VectorSensorFailure(v, "IR3", 2.0, 9.0, mode="stuck"), lambda v: VectorDistractorChannels(v, 2)],
+    ),
+}
+
+
+def _pair(stack, n=3, limit=9):
+    singles, vectors = STACKS[stack]
+
+    def make():
+        env = gym.make("RobotinoBox-v1", max_episode_steps=limit)
+        for w in singles:
+            env = w(env)
+        return env
+
+    vec = RobotinoBoxVectorEnv(n, nthread=2, max_episode_steps=limit)
+    for w in vectors:
+        vec = w(vec)
+    return vec, SyncVectorEnv([make] * n)
+
+
+@pytest.mark.parametrize("stack", sorted(STACKS))
+def test_wrapped_vector_env_equals_sync_vector_env_of_wrapped_envs(stack):
+    vec, sync = _pair(stack)
+    assert vec.single_observation_space == sync.single_observation_space
+    assert_same(vec.reset(seed=21), sync.reset(seed=21), "reset")
+    failed = 0
+    for t, a in enumerate(np.random.default_rng(2).choice(4, (25, 3))):
+        out_v, out_s = vec.step(a), sync.step(a)
+        assert_same(out_v, out_s, f"step {t}")
+        failed += int(np.sum(out_v[4].get("sensor_failure", 0)))
+    if "failure" in stack:
+        assert failed > 0  # the window was crossed
+    mask = np.array([False, True, True])
+    assert_same(vec.reset(seed=[1, 2, 3], options={"reset_mask": mask}),
+                sync.reset(seed=[1, 2, 3], options={"reset_mask": mask.copy()}), "masked reset")
+    assert_same(vec.step(np.array([0, 1, 2])), sync.step(np.array([0, 1, 2])), "after the masked reset")
+
+
+def test_vector_wrappers_check_their_arguments_as_the_single_ones():
+    vec = RobotinoBoxVectorEnv(2, nthread=1)
+    with pytest.raises(ValueError, match="unknown channel name 'IR10'"):
+        VectorSensorFailure(vec, "IR10", 1.0, 2.0)
+    with pytest.raises(ValueError, match="levels"):
+        VectorQuantizeObservation(vec, 1)
+    assert VectorDistractorChannels(vec, 2).channel_names[-2:] == ("D1", "D2")

@@ -387,3 +387,101 @@ class VectorDistractorChannels(gym.vector.VectorWrapper):
         out = np.stack([robot.observation(o) for robot, o in zip(self.robots, obs)])
         self._last[:] = out
         return out, rewards, terminated, truncated, infos
+
+
+class _RobotProxy(_RobotView):
+    """One robot of a vector env as a single env, for :class:`PerRobot`: its reset and step hand back what
+    the vector env returned for the robot (set just before), so a single wrapper's own code runs on it."""
+
+    def __init__(self, env: gym.vector.VectorEnv) -> None:
+        super().__init__(env)
+        self.pending: tuple = ()
+        self.action: Any = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        return self.pending
+
+    def step(self, action: Any):
+        self.action = action
+        return self.pending
+
+
+def robot_info(infos: dict[str, Any], i: int) -> dict[str, Any]:
+    """Robot i's info dict from a vector env's infos (arrays with ``_key`` masks), with Python scalars."""
+    out: dict[str, Any] = {}
+    for key, value in infos.items():
+        if key.startswith("_") and key[1:] in infos:
+            continue
+        mask = infos.get("_" + key)
+        if mask is not None and not mask[i]:
+            continue
+        if isinstance(value, dict):
+            out[key] = robot_info(value, i)
+        else:
+            item = value[i]
+            out[key] = item.item() if isinstance(item, np.generic) else item
+    return out
+
+
+class PerRobot(gym.vector.VectorWrapper):
+    """Single-env wrappers on every robot of a vector env, running their own code: robot i's chain is
+    ``wrappers[-1](... wrappers[0](robot i))``, each robot with its own instances (and so its own state).
+
+    For observation wrappers such as ``benchmarks.baselines.ContextStack`` (one that changes the action
+    is refused at its first step). Robot i equals env i of a SyncVectorEnv of the wrapped single envs;
+    infos are rebuilt from the chains' dicts as SyncVectorEnv builds them.
+
+    :param env: a vector env with the next-step autoreset.
+    :param wrappers: callables taking a single env and returning it wrapped.
+    """
+
+    def __init__(self, env: gym.vector.VectorEnv, *wrappers: Any) -> None:
+        _next_step_autoreset(env)
+        super().__init__(env)
+        self.proxies = [_RobotProxy(env) for _ in range(env.num_envs)]
+        self.chains = []
+        for proxy in self.proxies:
+            chain: gym.Env = proxy
+            for wrap in wrappers:
+                chain = wrap(chain)
+            self.chains.append(chain)
+        self.single_observation_space = self.chains[0].observation_space
+        self.single_action_space = self.chains[0].action_space
+        if self.single_action_space != env.single_action_space:
+            raise ValueError("PerRobot takes wrappers that keep the action space")
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, env.num_envs)
+        self._last = np.zeros(self.observation_space.shape, dtype=self.observation_space.dtype)
+        self._autoreset = np.zeros(env.num_envs, dtype=np.bool_)
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        from robotino_env.vector import reset_mask, robot_seeds
+
+        n = self.num_envs
+        seeds, (mask, rest) = robot_seeds(seed, n), reset_mask(options, n)
+        mask = np.ones(n, dtype=np.bool_) if mask is None else mask
+        obs, infos = self.env.reset(seed=seed, options=options)
+        out: dict[str, Any] = {}
+        for i in np.flatnonzero(mask):
+            self.proxies[i].pending = (obs[i], robot_info(infos, i))
+            self._last[i], info = self.chains[i].reset(seed=seeds[i], options=rest)
+            out = self.env.unwrapped._add_info(out, info, int(i))
+        self._autoreset[mask] = False
+        return self._last.copy(), out
+
+    def step(self, actions: Any):
+        obs, rewards, terminated, truncated, infos = self.env.step(actions)
+        out: dict[str, Any] = {}
+        for i, (proxy, chain) in enumerate(zip(self.proxies, self.chains)):
+            if self._autoreset[i]:  # this step reset the robot: the chain's reset()
+                proxy.pending = (obs[i], robot_info(infos, i))
+                self._last[i], info = chain.reset()
+            else:
+                proxy.pending = (obs[i], rewards[i].item(), bool(terminated[i]), bool(truncated[i]), robot_info(infos, i))
+                self._last[i], reward, term, trunc, info = chain.step(actions[i])
+                if proxy.action is not actions[i] and not np.array_equal(proxy.action, actions[i]):
+                    raise ValueError(f"PerRobot takes wrappers that pass the action on unchanged; robot {i}'s "
+                                     f"{actions[i]!r} reached the env as {proxy.action!r}")  # fmt: skip
+                rewards[i], terminated[i], truncated[i] = reward, term, trunc
+            out = self.env.unwrapped._add_info(out, info, i)
+        self._autoreset = np.logical_or(terminated, truncated)
+        return self._last.copy(), rewards, terminated, truncated, out

@@ -4,7 +4,8 @@ SyncVectorEnv of wrapped single envs, bit for bit, through the single wrappers' 
 A 9-epoch time limit makes the comparison cross autoresets (the clock of ``per_episode=True``
 restarts there). Planted and caught (each once, then reverted): the failure clock not restarted at
 an autoreset, robot i's generator seeded with s instead of s + i, the distractors of the robots not
-in a reset_mask drawn anew.
+in a reset_mask drawn anew; PerRobot: the chain's step() called for a robot the vector env reset
+(its autoreset step), every chain reset with robot 0's seed.
 """
 
 import warnings
@@ -18,6 +19,7 @@ import robotino_env  # noqa: F401
 from robotino_env.vector import RobotinoBoxVectorEnv
 from robotino_env.wrappers import (
     DistractorChannels,
+    PerRobot,
     QuantizeObservation,
     SensorFailure,
     VectorDistractorChannels,
@@ -90,3 +92,20 @@ def test_vector_wrappers_check_their_arguments_as_the_single_ones():
     with pytest.raises(ValueError, match="levels"):
         VectorQuantizeObservation(vec, 1)
     assert VectorDistractorChannels(vec, 2).channel_names[-2:] == ("D1", "D2")
+
+
+def test_per_robot_runs_single_wrappers_as_sync_vector_env():
+    from benchmarks.baselines import ContextStack
+
+    n, limit = 3, 7
+    vec = PerRobot(RobotinoBoxVectorEnv(n, nthread=2, max_episode_steps=limit),
+                   lambda e: ContextStack(e, history=2), lambda e: SensorFailure(e, "IR2", 1.0, 2.5, per_episode=True))
+    sync = SyncVectorEnv([lambda: SensorFailure(ContextStack(gym.make("RobotinoBox-v1", max_episode_steps=limit), 2),
+                                                "IR2", 1.0, 2.5, per_episode=True)] * n)
+    assert vec.single_observation_space == sync.single_observation_space
+    assert_same(vec.reset(seed=5), sync.reset(seed=5), "reset")
+    for t, a in enumerate(np.random.default_rng(4).choice(4, (20, n))):
+        assert_same(vec.step(a), sync.step(a), f"step {t}")  # autoresets after epochs 7 and 15
+    mask = np.array([True, False, False])
+    assert_same(vec.reset(options={"reset_mask": mask}), sync.reset(options={"reset_mask": mask.copy()}), "masked")
+    assert_same(vec.step(np.array([1, 2, 3])), sync.step(np.array([1, 2, 3])), "after the masked reset")

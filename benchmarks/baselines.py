@@ -170,7 +170,8 @@ def sb3_kwargs(params: dict[str, Any]) -> tuple[str, int, dict[str, Any]]:
 
 def make_sb3(algo: str, params: dict[str, Any], env_id: str, input_kind: str, seed: int, history: int = 3,
              env_kwargs: dict[str, Any] | None = None):
-    """Build an SB3 PPO or DQN on a DummyVecEnv of ``n_envs`` copies of the env.
+    """Build an SB3 PPO or DQN on a DummyVecEnv of ``n_envs`` copies of the env (PPO with ``n_envs > 1`` on an
+    env with a native vector env, RobotinoBox: ``robotino_env.sb3.SB3VecEnv`` over it, one thread, the same numbers).
 
     Seeding: python, numpy and torch with ``seed``, the action space with ``seed``; the first reset of
     env i (``learn()``'s) with ``seed + 1000 * i`` (:class:`FirstResetSeed`): env 0 starts from the pose
@@ -185,8 +186,20 @@ def make_sb3(algo: str, params: dict[str, Any], env_id: str, input_kind: str, se
 
     cls = {"ppo": PPO, "dqn": DQN}[algo]
     policy, n_envs, kw = sb3_kwargs(params)
-    venv = DummyVecEnv([lambda i=i: FirstResetSeed(make_env(env_id, input_kind, history, env_kwargs=env_kwargs),
-                                                   seed + 1000 * i) for i in range(n_envs)])
+    if algo == "ppo" and n_envs > 1 and gym.spec(env_id).vector_entry_point is not None:
+        # RobotinoBox's native vector env on one thread (one core per run), through the SB3 bridge: the same
+        # numbers as the DummyVecEnv below, bit for bit (tests/test_vector_sb3.py), in fewer steps of Python
+        from robotino_env.sb3 import SB3VecEnv
+        from robotino_env.wrappers import PerRobot
+
+        make_env(env_id, input_kind, history, env_kwargs=env_kwargs).close()  # the same checks of the arguments
+        vec = gym.make_vec(env_id, num_envs=n_envs, nthread=1, **(env_kwargs or {}))
+        if input_kind == "stack":
+            vec = PerRobot(vec, lambda e: ContextStack(e, history=history))
+        venv = SB3VecEnv(vec, first_seeds=[seed + 1000 * i for i in range(n_envs)], monitor=False)
+    else:
+        venv = DummyVecEnv([lambda i=i: FirstResetSeed(make_env(env_id, input_kind, history, env_kwargs=env_kwargs),
+                                                       seed + 1000 * i) for i in range(n_envs)])
     set_random_seed(seed)
     model = cls(policy, venv, seed=None, device="cpu", verbose=0, **kw)
     model.action_space.seed(seed)

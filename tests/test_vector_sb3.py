@@ -121,3 +121,15 @@ def test_bridge_refuses_what_it_cannot_do():
     with pytest.raises(ValueError, match="one options dict"):
         bridge.reset()
     assert bridge.get_attr("dt") == [0.5, 0.5] and bridge.get_attr("render_mode") == [None, None]
+
+
+def test_compare_ppo_uses_the_bridge_with_the_same_first_resets():
+    from benchmarks.baselines import load_hyperparams, make_env, make_sb3
+
+    model, n_envs = make_sb3("ppo", load_hyperparams("ppo", "zoo"), "RobotinoBox-v1", "stack", seed=3)
+    assert isinstance(model.env, SB3VecEnv) and n_envs == 8 and model.env.venv.unwrapped.nthread == 1
+    obs = model.env.reset()  # what learn() does first
+    for i in (0, 5):
+        np.testing.assert_array_equal(obs[i], make_env("RobotinoBox-v1", "stack").reset(seed=3 + 1000 * i)[0])
+    dqn, _ = make_sb3("dqn", {"policy_kwargs": {"net_arch": [8]}}, "RobotinoBox-v1", "plain", seed=3)
+    assert isinstance(dqn.env, DummyVecEnv)

@@ -2,6 +2,7 @@
 
     python -m benchmarks.speed env [--quick] [--epochs N] [--rounds N] [--drives v1 v0] [--timesteps S ...] [--out DIR]
     python -m benchmarks.speed agent [--quick] [--threads N [N ...]] [--passes N] [--out DIR]
+    python -m benchmarks.speed vector [--quick] [--epochs N] [--rounds N] [--robots N ...] [--out DIR]
     python -m benchmarks.speed all [--quick]
 
 ``env``: epochs per second of RobotinoBox-v1 and -v0, their real-time factor (simulated seconds per wall
@@ -9,6 +10,9 @@ second), and the ratio to the bare physics of the same model: the same number of
 (``mj_step(nstep=...)`` per epoch, no sensors read) and the same through ``mujoco.rollout``, in the
 same process, interleaved in rounds so that machine noise hits all three alike; medians are reported.
 Each version is compared with the bare physics of its own model (v1: the Euler integrator and its servo).
+
+``vector``: the native vector env against N single envs stepped in turn, PPO on the SB3 bridge against
+DummyVecEnv, and a single env's A/B against the code before the vector env (``benchmarks.speed_vector``).
 """
 
 from __future__ import annotations
@@ -117,7 +121,7 @@ def _print_env(result: dict) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("target", choices=["env", "agent", "all"])
+    parser.add_argument("target", choices=["env", "agent", "vector", "all"])
     parser.add_argument("--quick", action="store_true", help="a smoke run of a few seconds")
     parser.add_argument("--out", type=Path, default=Path("results/speed"), help="folder for the JSON results")
     parser.add_argument("--threads", type=int, nargs="+", default=[1],
@@ -131,6 +135,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--drives", nargs="+", choices=["v1", "v0"], help="env: the versions (default: v1 v0)")
     parser.add_argument("--timesteps", nargs="+", type=float, metavar="S",
                         help=f"env: physics timesteps in s (default: {' '.join(f'{t:g}' for t in d.timesteps)})")
+    parser.add_argument("--robots", type=int, nargs="+", help="vector: numbers of robots (default: 1 2 4 8 16)")
     args = parser.parse_args(argv)
     for name in ("epochs", "rounds", "threads", "passes"):
         value = getattr(args, name)
@@ -143,6 +148,16 @@ def main(argv: list[str] | None = None) -> None:
         result = env_speed(env_args)
         _print_env(result)
         print("wrote", write_json(args.out / "env.json", result))
+    if args.target in ("vector", "all"):
+        from benchmarks import speed_vector
+
+        v = speed_vector.VectorSpeedArgs(epochs=10, rounds=1, robots=(1, 8), ppo_steps=256, ppo_rounds=1,
+                                         single_epochs=50) if args.quick else speed_vector.VectorSpeedArgs()
+        given = {k: getattr(args, k) for k in ("epochs", "rounds", "robots") if getattr(args, k) is not None}
+        v = replace(v, **{k: tuple(x) if isinstance(x, list) else x for k, x in given.items()})
+        result = speed_vector.vector_speed(v)
+        speed_vector.print_vector(result)
+        print("wrote", write_json(args.out / "vector.json", result))
     if args.target in ("agent", "all"):
         from benchmarks import speed_agent
 

@@ -1,0 +1,225 @@
+"""Speed of the native vector env (issue 23), as ratios measured side by side in one run.
+
+    python -m benchmarks.speed vector [--quick] [--epochs N] [--rounds N] [--robots 1 2 4 8 16] [--out DIR]
+
+- epochs/s (robot-epochs: N per vector step) of ``RobotinoBoxVectorEnv`` with N robots on 1 and 2
+  threads, against N single ``RobotinoBoxEnv`` stepped one after the other (the loop of
+  ``SyncVectorEnv``, without its wrappers) and against ``SyncVectorEnv`` of ``gym.make`` envs (what
+  ``gym.make_vec`` gave before); interleaved in rounds, medians reported;
+- PPO (the zoo's hyperparameters, 8 envs) learning steps/s on ``SB3VecEnv`` over the vector env with
+  2 threads against ``DummyVecEnv`` of single envs (what ``benchmarks.compare`` used), torch on one
+  thread, in alternating rounds;
+- a single RobotinoBox-v1 against the code before issue 23 (``_Before``: b324a1e's ``_simulate`` and
+  ``_epoch_observation``, the per-epoch post-processing the vector env now shares), in alternating rounds.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from benchmarks.common import library_versions
+
+
+@dataclass
+class VectorSpeedArgs:
+    epochs: int = 100
+    rounds: int = 3
+    robots: tuple[int, ...] = (1, 2, 4, 8, 16)
+    threads: tuple[int, ...] = (1, 2)
+    ppo_steps: int = 2048
+    ppo_rounds: int = 2
+    single_epochs: int = 1000
+    seed: int = 0
+
+
+def _before_env():
+    """RobotinoBoxEnv with b324a1e's per-epoch post-processing, for the A/B of the single env."""
+    from robotino_env.robot import GEAR, OBS_HIGH, OBS_LOW
+    from robotino_env.robotino_box import RobotinoBoxEnv
+    from robotino_env.sensors import ir_voltage, motor_current
+
+    class _Before(RobotinoBoxEnv):
+        def _simulate(self, nstep: int) -> np.ndarray:  # b324a1e's, the rollout as now (unchanged there)
+            import mujoco
+
+            from robotino_env.robotino_box import _STATE_SPEC, SimulationError
+
+            if self._sim_error is not None:
+                raise SimulationError(f"call reset() first: an earlier step was refused ({self._sim_error})")
+            mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
+            self._warmstart[0] = self.data.qacc_warmstart
+            self._rollout.rollout([self.model], [self.data], self._state[None], self._control[:, :nstep],
+                                  initial_warmstart=self._warmstart, state=None, sensordata=self._sensordata[:, :nstep],
+                                  skip_checks=True, nstep=nstep)  # fmt: skip
+            self._check_physics(nstep)
+            raw = self._sensordata[0, :nstep]
+            np.abs(raw[:, 1:4], out=raw[:, 1:4])
+            raw[:, 7:16] = ir_voltage(raw[:, 7:16])
+            n = nstep // self.n_substeps
+            samples = self._samples
+            samples[0] = samples[-1]
+            new = samples[1 : n + 1]
+            np.mean(raw[:, :16].reshape(n, self.n_substeps, 16), axis=1, out=new)
+            if self.drive.current_per_speed > 0.0:
+                speed = np.abs(raw[:, 16:19]).reshape(n, self.n_substeps, 3).mean(axis=1)
+                offset = self.current_offset + self.drive.current_per_speed * speed
+            else:
+                offset = self.current_offset
+            new[:, 1:4] = motor_current(new[:, 1:4], offset, self.torque_constant, GEAR)
+            if self.sensor_noise:
+                noise = self.np_random.standard_normal((n, 15))
+                new[:, 1:7] += noise[:, :6] * self._noise_sigma
+                new[:, 7:16] *= 1.0 + self.ir_noise * noise[:, 6:]
+            new[:, 0] = new[:, 0] > self.bumper_threshold
+            np.clip(new, OBS_LOW, OBS_HIGH, out=new)
+            return new
+
+        def _epoch_observation(self, samples: np.ndarray) -> np.ndarray:
+            obs = samples.mean(axis=0).astype(np.float32)
+            obs[0] = samples[-1, 0]
+            return obs
+
+    return _Before()
+
+
+def _time(fn, *a) -> float:
+    t = time.perf_counter()
+    fn(*a)
+    return time.perf_counter() - t
+
+
+def vector_speed(args: VectorSpeedArgs) -> dict:
+    import gymnasium as gym
+    import torch
+
+    import robotino_env  # noqa: F401
+    from robotino_env import RobotinoBoxEnv
+    from robotino_env.vector import RobotinoBoxVectorEnv, default_threads
+
+    torch.set_num_threads(1)
+    rows = []
+    for n in args.robots:
+        actions = np.random.default_rng(args.seed).integers(4, size=(args.epochs, n))
+        singles = [RobotinoBoxEnv() for _ in range(n)]
+        for i, env in enumerate(singles):
+            env.reset(seed=args.seed + i)
+        sync = gym.vector.SyncVectorEnv([lambda: gym.make("RobotinoBox-v1")] * n)
+        sync.reset(seed=args.seed)
+        vecs = {t: RobotinoBoxVectorEnv(n, nthread=t) for t in args.threads}
+        for v in vecs.values():
+            v.reset(seed=args.seed)
+
+        def run_singles(acts=actions, envs=singles):
+            for a in acts:
+                for env, ai in zip(envs, a):
+                    env.step(int(ai))
+
+        def run(env, acts=actions):
+            for a in acts:
+                env.step(a)
+
+        times: dict[str, list[float]] = {"singles": [], "sync": [], **{f"vector_{t}": [] for t in args.threads}}
+        run_singles(actions[:5]), run(sync, actions[:5]), [run(v, actions[:5]) for v in vecs.values()]  # warm up
+        for _ in range(args.rounds):
+            times["singles"].append(_time(run_singles))
+            times["sync"].append(_time(run, sync))
+            for t, v in vecs.items():
+                times[f"vector_{t}"].append(_time(run, v))
+        med = {k: float(np.median(v)) for k, v in times.items()}
+        row = {"robots": n, **{f"{k}_epochs_per_s": n * args.epochs / s for k, s in med.items()}}
+        for t in args.threads:
+            row[f"vector_{t}_over_singles"] = med["singles"] / med[f"vector_{t}"]
+            row[f"vector_{t}_over_sync"] = med["sync"] / med[f"vector_{t}"]
+        rows.append(row)
+        for v in (*vecs.values(), sync):
+            v.close()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ppo = ppo_speed(args)
+    single = single_ab(args)
+    return {"benchmark": "vector_speed", "config": vars(args), "cores_allowed": default_threads(),
+            "load_average": list(_loadavg()), "results": rows, "ppo": ppo, "single_ab": single,
+            "versions": library_versions()}  # fmt: skip
+
+
+def _loadavg() -> tuple[float, ...]:
+    try:
+        import os
+
+        return os.getloadavg()
+    except OSError:  # pragma: no cover
+        return ()
+
+
+def ppo_speed(args: VectorSpeedArgs) -> dict:
+    """PPO-zoo learning steps/s: SB3VecEnv over the vector env (2 threads) against DummyVecEnv, alternating."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from benchmarks.baselines import load_hyperparams, sb3_kwargs
+    from robotino_env.sb3 import SB3VecEnv
+
+    policy, n_envs, kw = sb3_kwargs(load_hyperparams("ppo", "zoo"))
+
+    def bridge():
+        return SB3VecEnv(gym.make_vec("RobotinoBox-v1", num_envs=n_envs, nthread=2), first_seeds=list(range(n_envs)))
+
+    def dummy():
+        return DummyVecEnv([lambda: gym.make("RobotinoBox-v1") for _ in range(n_envs)])
+
+    times: dict[str, list[float]] = {"bridge_2_threads": [], "dummy": []}
+    for r in range(args.ppo_rounds):
+        for name, make in (("bridge_2_threads", bridge), ("dummy", dummy)):
+            model = PPO(policy, make(), seed=args.seed, device="cpu", verbose=0, **kw)
+            model.learn(n_envs * kw["n_steps"])  # warm up: the first rollout and update
+            t = time.perf_counter()
+            model.learn(args.ppo_steps, reset_num_timesteps=False)
+            times[name].append(time.perf_counter() - t)
+            model.env.close()
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    return {"n_envs": n_envs, "steps": args.ppo_steps, **{f"{k}_steps_per_s": args.ppo_steps / s for k, s in med.items()},
+            "bridge_over_dummy": med["dummy"] / med["bridge_2_threads"]}  # fmt: skip
+
+
+def single_ab(args: VectorSpeedArgs) -> dict:
+    """A single RobotinoBox-v1, now against b324a1e's post-processing, in alternating rounds."""
+    from robotino_env import RobotinoBoxEnv
+
+    envs = {"now": RobotinoBoxEnv(), "before": _before_env()}
+    actions = np.random.default_rng(args.seed).integers(4, size=args.single_epochs)
+    for env in envs.values():
+        env.reset(seed=args.seed)
+
+    def run(env):
+        for a in actions:
+            env.step(int(a))
+
+    times: dict[str, list[float]] = {k: [] for k in envs}
+    for _ in range(2 * args.rounds):
+        for k, env in envs.items():
+            times[k].append(_time(run, env))
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    return {**{f"{k}_epochs_per_s": args.single_epochs / s for k, s in med.items()},
+            "now_over_before": med["before"] / med["now"]}  # fmt: skip
+
+
+def print_vector(result: dict) -> None:
+    threads = result["config"]["threads"]
+    print(f"RobotinoBox-v1, N robots: robot-epochs/s, medians of {result['config']['rounds']} interleaved rounds "
+          f"(load average {', '.join(f'{x:.1f}' for x in result['load_average'])} on {result['cores_allowed']} cores)")
+    head = f"{'N':>3} {'singles':>8} {'sync':>8}" + "".join(f" {f'vec {t}T':>8} {f'x{t}T':>6}" for t in threads)
+    print(head)
+    for r in result["results"]:
+        print(f"{r['robots']:>3} {r['singles_epochs_per_s']:>8.1f} {r['sync_epochs_per_s']:>8.1f}"
+              + "".join(f" {r[f'vector_{t}_epochs_per_s']:>8.1f} {r[f'vector_{t}_over_singles']:>6.2f}" for t in threads))
+    p = result["ppo"]
+    print(f"PPO-zoo ({p['n_envs']} envs), learning steps/s: bridge on 2 threads {p['bridge_2_threads_steps_per_s']:.1f}, "
+          f"DummyVecEnv {p['dummy_steps_per_s']:.1f}: x{p['bridge_over_dummy']:.2f}")
+    s = result["single_ab"]
+    print(f"single RobotinoBox-v1: now {s['now_epochs_per_s']:.1f} epochs/s, before (b324a1e) "
+          f"{s['before_epochs_per_s']:.1f}: x{s['now_over_before']:.3f}")

@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
                         help=f"env: physics timesteps in s (default: {' '.join(f'{t:g}' for t in d.timesteps)})")
     parser.add_argument("--robots", type=int, nargs="+", help="vector: numbers of robots (default: 1 2 4 8 16)")
     args = parser.parse_args(argv)
-    for name in ("epochs", "rounds", "threads", "passes"):
+    for name in ("epochs", "rounds", "threads", "passes", "robots"):
         value = getattr(args, name)
         if value is not None and min(value if isinstance(value, list) else [value]) < 1:
             parser.error(f"--{name} must be at least 1")

@@ -86,10 +86,14 @@ def _before_env():
     return _Before()
 
 
-def _time(fn, *a) -> float:
-    t = time.perf_counter()
+def _time(fn, *a, cpu: list | None = None) -> float:
+    """Wall seconds of ``fn(*a)``; its process CPU seconds appended to ``cpu`` (all threads together)."""
+    c, t = time.process_time(), time.perf_counter()
     fn(*a)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    if cpu is not None:
+        cpu.append(time.process_time() - c)
+    return wall
 
 
 def vector_speed(args: VectorSpeedArgs) -> dict:
@@ -123,23 +127,29 @@ def vector_speed(args: VectorSpeedArgs) -> dict:
                 env.step(a)
 
         times: dict[str, list[float]] = {"singles": [], "sync": [], **{f"vector_{t}": [] for t in args.threads}}
+        cpu: dict[str, list[float]] = {k: [] for k in times}
         run_singles(actions[:5]), run(sync, actions[:5]), [run(v, actions[:5]) for v in vecs.values()]  # warm up
         for _ in range(args.rounds):
-            times["singles"].append(_time(run_singles))
-            times["sync"].append(_time(run, sync))
+            times["singles"].append(_time(run_singles, cpu=cpu["singles"]))
+            times["sync"].append(_time(run, sync, cpu=cpu["sync"]))
             for t, v in vecs.items():
-                times[f"vector_{t}"].append(_time(run, v))
+                times[f"vector_{t}"].append(_time(run, v, cpu=cpu[f"vector_{t}"]))
         med = {k: float(np.median(v)) for k, v in times.items()}
         row = {"robots": n, **{f"{k}_epochs_per_s": n * args.epochs / s for k, s in med.items()}}
+        # robot-epochs per CPU second, all threads summed: the work, less exposed to other processes' load
+        row.update({f"{k}_epochs_per_cpu_s": n * args.epochs / float(np.median(v)) for k, v in cpu.items()})
+        row["vector_1_cpu_over_singles"] = float(np.median(cpu["singles"]) / np.median(cpu["vector_1"])) if "vector_1" in times else None
         for t in args.threads:
             row[f"vector_{t}_over_singles"] = med["singles"] / med[f"vector_{t}"]
             row[f"vector_{t}_over_sync"] = med["sync"] / med[f"vector_{t}"]
         rows.append(row)
+        print("measured", {k: round(v, 2) for k, v in row.items()}, flush=True)  # a long run shows its progress
         for v in (*vecs.values(), sync):
             v.close()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ppo = ppo_speed(args)
+    print("measured", ppo, flush=True)
     single = single_ab(args)
     return {"benchmark": "vector_speed", "config": vars(args), "cores_allowed": default_threads(),
             "load_average": list(_loadavg()), "results": rows, "ppo": ppo, "single_ab": single,
@@ -213,10 +223,12 @@ def print_vector(result: dict) -> None:
     print(f"RobotinoBox-v1, N robots: robot-epochs/s, medians of {result['config']['rounds']} interleaved rounds "
           f"(load average {', '.join(f'{x:.1f}' for x in result['load_average'])} on {result['cores_allowed']} cores)")
     head = f"{'N':>3} {'singles':>8} {'sync':>8}" + "".join(f" {f'vec {t}T':>8} {f'x{t}T':>6}" for t in threads)
-    print(head)
+    print(head + "   per CPU s: singles, vec 1T, x")
     for r in result["results"]:
         print(f"{r['robots']:>3} {r['singles_epochs_per_s']:>8.1f} {r['sync_epochs_per_s']:>8.1f}"
-              + "".join(f" {r[f'vector_{t}_epochs_per_s']:>8.1f} {r[f'vector_{t}_over_singles']:>6.2f}" for t in threads))
+              + "".join(f" {r[f'vector_{t}_epochs_per_s']:>8.1f} {r[f'vector_{t}_over_singles']:>6.2f}" for t in threads)
+              + (f"   {r['singles_epochs_per_cpu_s']:.1f}, {r['vector_1_epochs_per_cpu_s']:.1f}, "
+                 f"x{r['vector_1_cpu_over_singles']:.2f}" if r.get("vector_1_cpu_over_singles") else ""))
     p = result["ppo"]
     print(f"PPO-zoo ({p['n_envs']} envs), learning steps/s: bridge on 2 threads {p['bridge_2_threads_steps_per_s']:.1f}, "
           f"DummyVecEnv {p['dummy_steps_per_s']:.1f}: x{p['bridge_over_dummy']:.2f}")

@@ -23,6 +23,7 @@ from robotino_env.robot import epoch_observation, utility, utility_terms, utilit
 from robotino_env.vector import RobotinoBoxVectorEnv
 
 ENV_IDS = ["RobotinoBox-v0", "RobotinoBox-v1"]
+_ZOO_KEYS = ("TimeLimit.truncated", "_TimeLimit.truncated")
 
 
 @pytest.fixture(autouse=True)
@@ -36,6 +37,9 @@ def _quiet(tmp_path, monkeypatch):
 def assert_same(a, b, path="") -> None:
     """Equal bit for bit: the same keys, dtypes and values, nested dicts of arrays included."""
     if isinstance(a, dict):
+        # rl_zoo3 (imported by test_zoo in the same xdist worker) replaces Gymnasium's TimeLimit by one that
+        # adds info["TimeLimit.truncated"] (rl_zoo3/gym_patches.py); the vector env has no such key
+        a, b = ({k: v for k, v in d.items() if k not in _ZOO_KEYS} for d in (a, b))
         assert isinstance(b, dict) and set(a) == set(b), (path, sorted(set(a) ^ set(b)))
         for key in a:
             assert_same(a[key], b[key], f"{path}/{key}")

@@ -10,7 +10,8 @@ Where each part of the paper is:
 =====================  ===============================================  =========================
 part                   paper                                            here
 =====================  ===============================================  =========================
-utility                Methods A: u = -bumper - 0.2 sum motor_avg ...   :func:`utility`
+utility                Methods A: u = -bumper - 0.2 sum motor_avg ...   :class:`esmc_agent.utility.Utility`
+                       (the env's reward; "scaled"; a callable)
 feature scaling        Methods B: "the range ... should be normalized"  :func:`weights`
 correlation            Methods B, r^pi(s, tau)                          :func:`correlation`
 distance               Methods B, d = sum_tau sum_s |r (o^i - o^j)|     :func:`distance`
@@ -75,23 +76,6 @@ class Prediction:
         """:return: the mean of ``u0``: a stand-in for the current utility where it is unknown (in
         ``predict``); computed when asked (learning knows u(t))."""
         return float(self.u0.mean())
-
-
-# ----- Methods A: the utility -------------------------------------------------------------------------
-def utility(reward: float) -> float:
-    """u(t), the utility of step t (Methods A).
-
-    The paper: "The utility function is a weighted sum of the state of the collision detector (bumper,
-    [0, 1]), the average motor current ([0, 2]), the maximum increment in motor current ([0, 2]), and
-    the acceleration change ([-2, 2])":
-
-        u = -bumper - sum_motors 0.2 motor_avg - sum_motors 0.2 motor_inc - 0.2 max_xyz |delta accel|
-
-    An env computes that as its reward (``RobotinoBox-v0``: ``info["utility_terms"]`` holds the terms), so
-    the utility is the reward (spec: "uses the reward as the utility by default"; the paper's rules
-    assume u in [-U, 0], 0 best). :param reward: the env's reward of step t. :return: u(t).
-    """
-    return float(reward)
 
 
 # ----- Methods B: features, correlations, distance ----------------------------------------------------

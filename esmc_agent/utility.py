@@ -1,4 +1,11 @@
-"""The utility u(t) of a step, made from the env's outcome: the contract of ``ESMCAgent(env, utility=...)``.
+"""The utility u(t) of a step, made from the env's outcome: the contract of ``ESMCAgent(env, utility=...)``,
+and the one place where the agent computes it (the ``utility`` row of :mod:`esmc_agent.reference`'s map).
+
+Methods A of the paper: "The utility function is a weighted sum of the state of the collision detector
+(bumper, [0, 1]), the average motor current ([0, 2]), the maximum increment in motor current ([0, 2]),
+and the acceleration change ([-2, 2])", u = -bumper - sum_motors 0.2 motor_avg - sum_motors 0.2
+motor_inc - 0.2 max_xyz |delta accel|. RobotinoBox computes that sum as its reward (its
+``info["utility_terms"]`` holds the terms), so there the paper's utility is ``"reward"``.
 
 The paper's rules assume a utility in [-U, 0] with 0 best: the plan is executed with
 p = clip(value / T + 1, 0, 1) and the momentum heuristic continues with p = clip(1 + u, 0, 1). Three

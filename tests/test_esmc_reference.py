@@ -212,3 +212,28 @@ def test_chaining_and_plans_of_length_one():
     remember(agent, BACK_OFF)
     for pred in predictions(agent):
         assert plans(pred) == pytest.approx({(0, 0): -0.3, (0, 1): -0.85, (1, -1): -1.8})
+
+
+def test_the_map_at_the_top_names_what_runs():
+    """Every target in the "here" column of the module's map exists, and the utility row points to the one
+    contract the agent calls (:mod:`esmc_agent.utility`), not to a second copy in the reference."""
+    import importlib
+    import re
+
+    from esmc_agent import agent as agent_module
+
+    doc = reference.__doc__
+    table = doc[doc.index("part    ") : doc.index("The memory these functions read")]
+    targets = re.findall(r":(?:func|class):`([\w.]+)`", table)
+    assert len(targets) == 10
+    for target in targets:
+        if "." in target:
+            module, _, name = target.rpartition(".")
+            obj = getattr(importlib.import_module(module), name)
+        else:
+            obj = getattr(reference, target)
+        assert callable(obj), target
+    utility_row = next(line for line in table.splitlines() if line.startswith("utility "))
+    assert ":class:`esmc_agent.utility.Utility`" in utility_row
+    assert agent_module.Utility is importlib.import_module("esmc_agent.utility").Utility
+    assert not hasattr(reference, "utility")  # one place for the utility

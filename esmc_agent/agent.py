@@ -19,7 +19,7 @@ from .features import FeatureScaler
 from .log import StepLog
 from .memory import Memory, sequence_code
 from .planning import Planner, Prediction
-from .utility import Utility, UtilitySpec, from_utility_fn
+from .utility import Utility, UtilitySpec, from_utility_fn, named
 
 #: version of the layout of :meth:`ESMCAgent.state` (and of the save format; version 1 had no utility)
 STATE_VERSION = 2
@@ -85,8 +85,10 @@ class ESMCAgent:
     :param utility: the utility u(t) of a step (:mod:`esmc_agent.utility`). ``"reward"`` (default, the paper):
         the reward, which the paper's rules assume is in [-U, 0] with 0 best (a reward above 0 warns, once);
         ``"scaled"``: the reward mapped to [-1, 0] by the running range of the rewards seen, a terminated
-        step -1 (the worst), -0.5 until the range is known; or a callable
-        ``f(reward, terminated, truncated, info) -> float`` (code is not saved: pass it again to :meth:`load`).
+        step -1 (the worst), -0.5 until the range is known; a named utility (a
+        :class:`~esmc_agent.utility.NamedUtility` or its name, such as the recipes' ``"cartpole"``; saved by
+        name, loads by itself); or a callable ``f(reward, terminated, truncated, info) -> float`` (code is
+        not saved: pass it again to :meth:`load`).
     :param utility_fn: deprecated: ``utility_fn(reward, info)``, now ``utility=lambda r, term, trunc, info: ...``
         (still accepted, with a ``DeprecationWarning``).
     :param config: all hyperparameters at once (then leave the keyword ones at their defaults).
@@ -112,7 +114,8 @@ class ESMCAgent:
 
     @property
     def utility(self) -> UtilitySpec:
-        """:return: the utility this agent learns with: ``"reward"``, ``"scaled"`` or the callable (read-only)."""
+        """:return: the utility this agent learns with: ``"reward"``, ``"scaled"``, the named utility or the
+        callable (read-only)."""
         u = self._utility
         return u.mode if u.fn is None else u.fn
 
@@ -263,7 +266,7 @@ class ESMCAgent:
             raise RuntimeError("observe() needs the action of a preceding act() call")
         info = {} if info is None else info
         x = self._scaler.check(next_obs)
-        u = self._utility(reward, terminated, truncated, info)
+        u = self._utility(reward, terminated, truncated, info, next_obs)
         self._scaler.update(x)
         decision, pred = self._decision
         m = ctx.pending
@@ -444,8 +447,8 @@ class ESMCAgent:
         :param state: data from :meth:`state` (not modified).
         :param env: the env to learn in (its spaces and channel names must match the saved ones), or None
             for an agent that only predicts.
-        :param utility: None: the saved one (``"reward"`` or ``"scaled"``, with its running range); a
-            callable is not saved, so an agent saved with one needs it here again. Given, it replaces the
+        :param utility: None: the saved one (``"reward"`` or ``"scaled"``, with its running range, or a
+            named utility, made again from its registered name); a callable is not saved, so an agent saved with one needs it here again. Given, it replaces the
             saved utility (keeping the saved range and warning state where the mode is the same).
         :return: the agent.
         :raises ValueError: for another state version, spaces that differ from ``env``'s, or a missing callable.
@@ -465,7 +468,10 @@ class ESMCAgent:
             if saved["mode"] == "callable":
                 raise ValueError(f"this agent was saved with a callable utility ({saved['name']}); code is not saved: "
                                  "pass it again, ESMCAgent.load(path, utility=f)")
-            utility = saved["mode"]
+            utility = saved["mode"] if saved["mode"] != "named" else saved["name"]
+            if saved["mode"] == "named" and named(saved["name"]) is None:
+                raise ValueError(f"this agent was saved with the named utility {saved['name']!r}, which is not "
+                                 "registered here: import the module that registers it, or pass utility=")
         u = Utility(utility)
         if u.mode == saved["mode"]:
             u.set_state(saved)
@@ -496,7 +502,7 @@ class ESMCAgent:
         :param path: file to write.
         """
         state = self.state()
-        if self._utility.fn is not None:
+        if self._utility.fn is not None and self._utility.obs_fn is None:
             warnings.warn(f"the utility is a callable ({self._utility.name}), and code is not saved: "
                           "ESMCAgent.load(path, utility=f) needs it again", UserWarning, stacklevel=2)
         persistence.save(state, path)

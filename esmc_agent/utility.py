@@ -27,6 +27,11 @@ ways to get one:
   stored u(t) are those of their time.
 - a callable ``f(reward, terminated, truncated, info) -> float``: any utility of the step (code is not
   saved with the agent: pass it again to :meth:`~esmc_agent.ESMCAgent.load`).
+- a named utility: a :class:`NamedUtility` (an instance, or its registered name as a string), which also
+  gets the step's observation, ``f(reward, terminated, truncated, info, obs)``. It is saved by its name and
+  found again by it on load, so an agent saved with one loads without passing it again. The recipes of
+  :mod:`esmc_agent.recipes` are such utilities (``"cartpole"``, ``"acrobot_energy"``,
+  ``"mountaincar_energy"``); :func:`register` adds one of your own.
 """
 
 from __future__ import annotations
@@ -42,10 +47,50 @@ UTILITIES = ("reward", "scaled")
 UNKNOWN = -0.5
 
 UtilityFn = Callable[[float, bool, bool, dict], float]
-UtilitySpec = Union[str, UtilityFn]
+UtilitySpec = Union[str, UtilityFn, "NamedUtility"]
 
 _ALLOWED = "'reward' (the reward is the utility, the paper's rule), 'scaled' (rewards mapped to [-1, 0] by " \
-           "their running range, a terminated step -1) or a callable f(reward, terminated, truncated, info) -> float"
+           "their running range, a terminated step -1), a named utility (esmc_agent.recipes; registered: {names}) " \
+           "or a callable f(reward, terminated, truncated, info) -> float"
+
+
+class NamedUtility:
+    """A utility with a name, computed from the step's outcome and its observation: subclass it, set
+    :attr:`name`, define :meth:`__call__`, and decorate the class with :func:`register`. The agent saves
+    it by its name and :meth:`ESMCAgent.load <esmc_agent.ESMCAgent.load>` makes it again from the
+    registry (so its constructor takes no arguments). The recipes of :mod:`esmc_agent.recipes` are these.
+    """
+
+    #: the registry key, what a saved agent records
+    name: str = ""
+
+    def __call__(self, reward: float, terminated: bool, truncated: bool, info: dict, obs: Any) -> float:
+        """:return: u(t) of a step: its reward, flags and info as the env returned them, and ``obs`` the
+        observation it produced (o(t+1))."""
+        raise NotImplementedError
+
+
+#: the registered named utilities, by name
+NAMED: dict[str, type[NamedUtility]] = {}
+
+
+def register(cls: type[NamedUtility]) -> type[NamedUtility]:
+    """Class decorator: make a :class:`NamedUtility` known by its ``name`` (also as ``utility="name"``).
+
+    :raises ValueError: for a name that is empty, one of :data:`UTILITIES`, or taken by another class.
+    """
+    if not cls.name or cls.name in UTILITIES or NAMED.get(cls.name, cls) is not cls:
+        raise ValueError(f"a named utility needs a name of its own, not {cls.name!r}")
+    NAMED[cls.name] = cls
+    return cls
+
+
+def named(name: str) -> NamedUtility | None:
+    """:return: a new instance of the registered utility of this name (the recipes' registered first), or None."""
+    from . import recipes  # noqa: F401  (registers the recipes' utilities)
+
+    cls = NAMED.get(name)
+    return None if cls is None else cls()
 
 
 class Utility:
@@ -56,15 +101,24 @@ class Utility:
     """
 
     def __init__(self, utility: UtilitySpec = "reward") -> None:
+        self.obs_fn: NamedUtility | None = None
+        if isinstance(utility, str) and utility not in UTILITIES:
+            found = named(utility)
+            if found is None:
+                raise ValueError(f"utility={utility!r} is unknown; allowed: " + _ALLOWED.format(names=_names()))
+            utility = found
         if isinstance(utility, str):
-            if utility not in UTILITIES:
-                raise ValueError(f"utility={utility!r} is unknown; allowed: {_ALLOWED}")
             self.mode, self.fn = utility, None
+        elif isinstance(utility, NamedUtility):
+            if NAMED.get(utility.name) is not type(utility):
+                raise ValueError(f"the named utility {type(utility).__name__} (name {utility.name!r}) is not "
+                                 "registered: decorate its class with esmc_agent.utility.register")
+            self.mode, self.fn, self.obs_fn = "named", utility, utility
         elif callable(utility):
             self.mode, self.fn = "callable", utility
         else:
             raise TypeError(f"utility must be a string or a callable, got {type(utility).__name__} {utility!r}; "
-                            f"allowed: {_ALLOWED}")
+                            "allowed: " + _ALLOWED.format(names=_names()))
         #: smallest and largest reward of the non-terminated steps seen (``"scaled"``); inf / -inf before
         self.low, self.high = math.inf, -math.inf
         #: whether the warning about a utility above 0 has been given (once per agent)
@@ -75,15 +129,20 @@ class Utility:
         """:return: the mode, or the callable's name (for messages)."""
         if self.fn is None:
             return self.mode
+        if self.obs_fn is not None:
+            return self.obs_fn.name
         return getattr(self.fn, "__qualname__", None) or repr(self.fn)
 
-    def __call__(self, reward: float, terminated: bool, truncated: bool, info: dict) -> float:
-        """:return: u(t) of the step with this outcome (a finite float).
+    def __call__(self, reward: float, terminated: bool, truncated: bool, info: dict, obs: Any = None) -> float:
+        """:return: u(t) of the step with this outcome (a finite float); ``obs``, the observation the step
+        produced, only a named utility reads.
         :raises ValueError: if the reward (for the named modes) or the utility is not a finite number."""
         if self.mode == "reward":
             u = float(reward)
         elif self.mode == "scaled":
             u = self._scaled(float(reward), bool(terminated))
+        elif self.obs_fn is not None:
+            u = float(self.obs_fn(reward, terminated, truncated, info, obs))
         else:
             u = float(self.fn(reward, terminated, truncated, info))  # type: ignore[misc]
         if not math.isfinite(u):
@@ -130,6 +189,11 @@ class Utility:
         self.low = math.inf if state["low"] is None else float(state["low"])
         self.high = -math.inf if state["high"] is None else float(state["high"])
         self.warned = bool(state["warned"])
+
+
+def _names() -> str:
+    named("")  # the recipes registered
+    return ", ".join(map(repr, NAMED)) or "none"
 
 
 def _num(x: float) -> float | None:

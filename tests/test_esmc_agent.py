@@ -8,9 +8,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
-from test_esmc_envs import CartPoleUtility, CorridorEnv, RandomEnv
+from test_esmc_envs import CorridorEnv, RandomEnv
 
 from esmc_agent import BRANCHES, ESMCAgent, ESMCConfig
+from esmc_agent.recipes import cartpole_env
 
 
 def steps(agent, env, obs, n):
@@ -42,7 +43,7 @@ def assert_same_state(a, b):
 
 @pytest.mark.parametrize("metric", ["correlation", "euclidean", "exact"])
 def test_save_load_mid_run_continues_bit_identically(tmp_path, metric):
-    env = CartPoleUtility()
+    env = cartpole_env()
     agent = ESMCAgent(env, metric=metric, seed=7)
     obs, _ = env.reset(seed=1)
     first, obs = steps(agent, env, obs, 700)
@@ -54,7 +55,7 @@ def test_save_load_mid_run_continues_bit_identically(tmp_path, metric):
     assert meta["state"]["config"]["metric"] == metric and meta["state"]["utility"]["mode"] == "reward"
 
     # the same env state for the loaded agent: replay the first part
-    env2 = CartPoleUtility()
+    env2 = cartpole_env()
     obs2, _ = env2.reset(seed=1)
     for a in first:
         obs2, _, term, trunc, _ = env2.step(a)
@@ -111,7 +112,7 @@ def test_a_file_of_format_version_1_loads_and_continues_as_the_code_that_saved_i
     saved = ESMCAgent.load(str(DATA / "agent_v1.zip"))
     assert saved.utility == "reward" and saved.num_timesteps == 400 and len(saved._eval.contexts) == 1
     # the env as it was at the save: replay the logged actions from the same reset
-    env = CartPoleUtility()
+    env = cartpole_env()
     obs, _ = env.reset(seed=1)
     log = saved.log.as_arrays()
     for a, term, trunc in zip(log["action"], log["terminated"], log["truncated"]):
@@ -132,7 +133,7 @@ def test_a_file_of_format_version_1_loads_and_continues_as_the_code_that_saved_i
 
 
 def test_state_is_plain_data_and_rebuilds_the_agent():
-    env = CartPoleUtility()
+    env = cartpole_env()
     agent = ESMCAgent(env, seed=3, utility="scaled")
     obs, _ = env.reset(seed=0)
     steps(agent, env, obs, 120)
@@ -286,7 +287,7 @@ def test_cartpole_with_running_scaling_and_evaluate_policy():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    env = CartPoleUtility()
+    env = cartpole_env()
     agent = ESMCAgent(env, seed=0)
     assert agent.scaling == "mixed"  # cart position and pole angle bounded, velocities unbounded
     agent.learn(4000, progress_bar=False)
@@ -300,7 +301,7 @@ def test_cartpole_with_running_scaling_and_evaluate_policy():
     assert lengths[-20:].mean() > 1.5 * lengths[:20].mean()
 
     sizes, n_log, state = agent.memory_sizes(), len(agent.log), agent._rng.bit_generator.state
-    vec = make_vec_env(lambda: CartPoleUtility(), n_envs=2, seed=3)
+    vec = make_vec_env(lambda: cartpole_env(), n_envs=2, seed=3)
     rewards, lens = evaluate_policy(agent, vec, n_eval_episodes=6, deterministic=True,
                                     return_episode_rewards=True, warn=False)
     assert len(lens) == 6 and np.mean(lens) > 60  # seed 0: 111 to 500 steps; a random policy: about 22

@@ -62,20 +62,6 @@ class RandomEnv(gym.Env):
         return self._obs(), u, bool(self.np_random.random() < self.p_end), False, {"x_position": u}
 
 
-class CartPoleUtility(gym.Wrapper):
-    """CartPole-v1 with a utility in the eSMC convention (u <= 0, 0 best): -1 when the pole falls, else
-    -(0.5 |angle| / 0.2095 + 0.5 min(1, |angular velocity| / 2)). (With -1 at the fall and 0 otherwise the
-    2-step horizon sees a fall too late, and the momentum heuristic never turns: episodes stay ~9 steps.)"""
-
-    def __init__(self) -> None:
-        super().__init__(gym.make("CartPole-v1"))
-
-    def step(self, action):
-        obs, _, terminated, truncated, info = self.env.step(action)
-        u = -1.0 if terminated else -(0.5 * min(1.0, abs(obs[2]) / 0.2095) + 0.5 * min(1.0, abs(obs[3]) / 2.0))
-        return obs, float(u), terminated, truncated, info
-
-
 def test_envs_pass_the_gymnasium_checker():
     for env in (CorridorEnv(), RandomEnv(), RandomEnv(levels=3), WideEnv(), WideEnv(levels=3, active=4)):
         check_env(env, skip_render_check=True)

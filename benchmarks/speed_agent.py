@@ -3,7 +3,7 @@
     python -m benchmarks.speed_agent [--quick] [--threads N [N ...]] [--passes N] [--out DIR]
 
 The memory is filled synthetically, by writing records straight into the memory arrays: a template of
-real steps (the correlation agent's own first learning steps in RobotinoBox-v0, so sequences and
+real steps (the correlation agent's own first learning steps in RobotinoBox-v1, the default env, so sequences and
 observations have the distribution of a run) is resampled in random segments of 20-100 steps, with
 Gaussian noise of 1 % of each channel's range on the observations, into one long episode of
 size / (H + 1) steps (each step stores one eSMC per history length h = 0..H). The correlation windows
@@ -89,7 +89,7 @@ def make_env() -> tuple[gym.Env, str]:
     try:
         import robotino_env  # noqa: F401
 
-        return gym.make("RobotinoBox-v0"), "RobotinoBox-v0"
+        return gym.make("RobotinoBox-v1"), "RobotinoBox-v1"
     except ImportError:
         return StandInEnv(), "stand-in (robotino_env not importable)"
 

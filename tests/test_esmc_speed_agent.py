@@ -12,7 +12,7 @@ def test_speed_agent_runs_with_a_tiny_budget():
     threads = (1, 2) if speed_agent.compiled.AVAILABLE and speed_agent.compiled.max_threads() >= 2 else (1,)
     args = speed_agent.AgentSpeedArgs(sizes=(400, 2000), reps=5, warmup=2, template_steps=60, threads=threads)
     result = speed_agent.run(args=args)
-    assert result["env"] == "RobotinoBox-v0"
+    assert result["env"] == "RobotinoBox-v1"
     # whole steps of 4 eSMCs, less 2 steps; each size once per number of threads
     assert [(r["stored_esmcs"], r["threads"]) for r in result["rows"]] == [(n, t) for n in (394, 1994) for t in threads]
     for row in result["rows"]:
@@ -37,6 +37,17 @@ def test_speed_agent_passes_keep_each_steps_fastest(monkeypatch):
     assert row["agent_median_ms"] == pytest.approx(1e3 * np.median(fastest_agent))
     assert row["env_median_ms"] == pytest.approx(1e3 * np.median(fastest_env))
     assert row["agent_over_env_median"] == pytest.approx(np.median(fastest_agent) / np.median(fastest_env))
+
+
+def test_speed_agent_times_against_the_default_env_without_a_notice():
+    """RobotinoBox-v1 through gym.make, so Gymnasium's "out of date" notice for v0 is not given."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env, name = speed_agent.make_env()
+    assert name == "RobotinoBox-v1" and env.spec.id == "RobotinoBox-v1"
+    assert not [w for w in caught if "out of date" in str(w.message)]
 
 
 def test_synthetic_fill_makes_a_consistent_memory():

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,6 +42,31 @@ class Decision:
     plan: list[int]
     value: float = math.nan
     p: float = math.nan
+
+
+@dataclass(frozen=True)
+class Rules:
+    """The settings of the acting rule (from :class:`~esmc_agent.ESMCConfig` and the action space).
+
+    :param horizon: T. :param n_moves: size of the movement repertoire.
+    :param exploration: how an exploration step moves (see :func:`explore`).
+    """
+
+    horizon: int
+    n_moves: int
+    exploration: str = "momentum"
+
+
+class Situation(NamedTuple):
+    """What the acting rule reads of the context besides the predictions.
+
+    :param plan: movements of the current plan still to execute.
+    :param previous: m(t) (None at an episode's first step). :param u: u(t).
+    """
+
+    plan: list[int]
+    previous: int | None
+    u: float
 
 
 def momentum(previous: int | None, u: float, n_moves: int, rng: np.random.Generator,
@@ -79,21 +105,19 @@ def explore(rejected: int, previous: int | None, u: float, n_moves: int, rng: np
     return m + (m >= rejected)
 
 
-def decide(pred: Prediction | None, plan: list[int], previous: int | None, u: float, horizon: int,
-           n_moves: int, rng: np.random.Generator, deterministic: bool, exploration: str = "momentum") -> Decision:
+def decide(pred: Prediction | None, situation: Situation, rules: Rules, rng: np.random.Generator,
+           deterministic: bool = False) -> Decision:
     """Choose the next movement.
 
     :param pred: the candidate plans (None without predictions).
-    :param plan: movements of the current plan still to execute.
-    :param previous: m(t) (None at an episode's first step).
-    :param u: u(t).
-    :param horizon: T.
-    :param n_moves: size of the movement repertoire.
+    :param situation: the current plan, m(t) and u(t).
+    :param rules: T, the movement repertoire, the exploration rule.
     :param rng: the agent's generator (every random draw comes from it).
     :param deterministic: execute the best plan always; momentum keeps the previous movement.
-    :param exploration: how an exploration step moves (see :func:`explore`).
     :return: the decision.
     """
+    plan, previous, u = situation
+    horizon, n_moves = rules.horizon, rules.n_moves
     if pred is not None:
         values = pred.values.tolist()  # a handful of plans: plain Python is faster than numpy here
         value = max(values)
@@ -105,7 +129,8 @@ def decide(pred: Prediction | None, plan: list[int], previous: int | None, u: fl
         if deterministic or rng.random() < p:
             second = int(pred.second[i])
             return Decision(int(pred.first[i]), PLAN, [second] if second >= 0 else [], value, p)
-        return Decision(explore(int(pred.first[i]), previous, u, n_moves, rng, exploration), EXPLORATION, [], value, p)
+        return Decision(explore(int(pred.first[i]), previous, u, n_moves, rng, rules.exploration), EXPLORATION, [],
+                        value, p)
     if plan:
         return Decision(plan[0], PLAN_CONTINUED, plan[1:])
     move, branch = momentum(previous, u, n_moves, rng, deterministic)

@@ -16,7 +16,7 @@ from .config import PLAN, ESMCConfig
 from .context import Context
 from .correlations import CorrelationWindows
 from .features import FeatureScaler
-from .log import StepLog
+from .log import Row, StepLog
 from .memory import Memory, sequence_code
 from .planning import Planner, Prediction
 from .utility import Utility, UtilitySpec, from_utility_fn, named
@@ -151,6 +151,7 @@ class ESMCAgent:
             raise TypeError(f"the observation space must be gymnasium.spaces.Box, got {obs_space!r}")
         self.config = config
         self._utility = utility
+        self._rules = acting.Rules(config.horizon, int(action_space.n), config.exploration)
         self.n_moves, self._start = int(action_space.n), int(action_space.start)
         S, H = int(np.prod(obs_space.shape, dtype=np.int64)), config.history
         if (self.n_moves + 1) ** (H + 1) >= 2**62:
@@ -273,12 +274,11 @@ class ESMCAgent:
         self._record(ctx, m, x.astype(np.float32), u)
         ctx.u, ctx.pending, self._decision = u, None, None
         self._observed = next_obs
-        self.log.append(  # the columns of esmc_agent.log.COLUMNS, in order
-            ctx.obs[: self.memory.S], info, m + self._start, float(reward), u, decision.branch,
-            0 if pred is None else pred.n_similar, math.nan if pred is None else pred.max_distance,
-            decision.value, decision.p,
-            pred.level[m] if decision.branch == PLAN and pred is not None else -1,
-            bool(terminated), bool(truncated))
+        self.log.append(ctx.obs[: self.memory.S], info, Row(
+            m + self._start, float(reward), u, decision.branch, 0 if pred is None else pred.n_similar,
+            math.nan if pred is None else pred.max_distance, decision.value, decision.p,
+            pred.level[m] if decision.branch == PLAN and pred is not None else -1, bool(terminated),
+            bool(truncated)))
         self.num_timesteps += 1
         if terminated or truncated:
             ctx.reset()
@@ -322,8 +322,7 @@ class ESMCAgent:
             mem = self.memory
             u = pred.u_estimate if pred is not None else (mem.u_sum / mem.u_count if mem.u_count else 0.0)
         previous = ctx.moves[0] if ctx.length else None
-        decision = acting.decide(pred, ctx.plan, previous, u, self.config.horizon, self.n_moves, rng,
-                                 deterministic, self.config.exploration)
+        decision = acting.decide(pred, acting.Situation(ctx.plan, previous, u), self._rules, rng, deterministic)
         return decision, pred
 
     # ----- evaluation -----------------------------------------------------------------------------
@@ -448,7 +447,8 @@ class ESMCAgent:
         :param env: the env to learn in (its spaces and channel names must match the saved ones), or None
             for an agent that only predicts.
         :param utility: None: the saved one (``"reward"`` or ``"scaled"``, with its running range, or a
-            named utility, made again from its registered name); a callable is not saved, so an agent saved with one needs it here again. Given, it replaces the
+            named utility, made again from its registered name); a callable is not saved, so an agent saved
+            with one needs it here again. Given, it replaces the
             saved utility (keeping the saved range and warning state where the mode is the same).
         :return: the agent.
         :raises ValueError: for another state version, spaces that differ from ``env``'s, or a missing callable.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numbers
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,6 +24,24 @@ COLUMNS: dict[str, type] = {
     "terminated": np.bool_,
     "truncated": np.bool_,
 }
+
+
+
+
+class Row(NamedTuple):
+    """One step's values of the fixed columns (:data:`COLUMNS`, in that order)."""
+
+    action: int
+    reward: float
+    utility: float
+    branch: int
+    n_similar: int
+    max_distance: float
+    value: float
+    p_execute: float
+    plan_history: int
+    terminated: bool
+    truncated: bool
 
 
 _FIXED = {name: dtype for name, dtype in COLUMNS.items() if name != "action"}  # the columns kept in float64
@@ -47,14 +66,12 @@ class StepLog:
         self._info: dict[str, np.ndarray] = {}
         self._names: dict[tuple, str] = {}  # (key, sub, their types) -> "key.sub"
 
-    def append(self, obs: np.ndarray, info: dict, action: int, reward: float, utility: float, branch: int,
-               n_similar: int, max_distance: float, value: float, p_execute: float, plan_history: int,
-               terminated: bool, truncated: bool) -> None:
-        """Add one step: its observation, the env's info dict, and a value for every fixed column
-        (:data:`COLUMNS`, in that order).
+    def append(self, obs: np.ndarray, info: dict, row: Row) -> None:
+        """Add one step: its observation, the env's info dict, and its values of the fixed columns.
 
         :param obs: the observation the step produced (flat).
         :param info: the env's info dict of the step.
+        :param row: the fixed columns' values (:class:`Row`).
         """
         i = self.n
         if i == self._obs.shape[0]:
@@ -62,7 +79,7 @@ class StepLog:
             self._action = ensure_capacity(self._action, i + 1)
             self._info = {name: ensure_capacity(a, i + 1, fill=np.nan) for name, a in self._info.items()}
         self._obs[i] = obs
-        self._action[i] = action
+        self._action[i] = row[0]
         for key, v in info.items():
             if isinstance(v, dict):
                 names = self._names
@@ -75,8 +92,7 @@ class StepLog:
                 self._put(key, v, i)
         self.n = i + 1
         pending = self._pending
-        pending.append((reward, utility, branch, n_similar, max_distance, value, p_execute, plan_history, terminated,
-                        truncated))
+        pending.append(row[1:])
         if len(pending) == FLUSH:
             self._flush()
 

@@ -327,14 +327,15 @@ def test_callback_stops_and_log_has_info_terms():
 def test_step_log_rows_across_its_buffer():
     """The log buffers its fixed columns (esmc_agent.log.FLUSH rows at a time): every row comes back with
     its value and dtype, read mid-buffer or after, and an info term first seen late is nan before."""
-    from esmc_agent.log import COLUMNS, FLUSH, StepLog
+    from esmc_agent.log import COLUMNS, FLUSH, Row, StepLog
 
+    assert Row._fields == tuple(COLUMNS)  # a row's fields are the columns, in order
     log = StepLog(2)
     n = 2 * FLUSH + 37
     for i in range(n):
         info = {"x": float(i), "terms": {"a": -i}} if i >= FLUSH + 5 else {"x": float(i)}
-        log.append(np.array([i, -i], np.float32), info, i % 4, 0.5 * i, -0.25 * i, i % 5, i, i / 7, -i / 3, i / n,
-                   i % 4 - 1, i % 11 == 0, i % 13 == 0)
+        log.append(np.array([i, -i], np.float32), info, Row(i % 4, 0.5 * i, -0.25 * i, i % 5, i, i / 7, -i / 3, i / n,
+                                                           i % 4 - 1, i % 11 == 0, i % 13 == 0))
         if i in (10, FLUSH - 1, FLUSH, n - 1):  # reading flushes the buffer; appending goes on
             out = log.as_arrays()
             assert len(out["action"]) == i + 1 == len(log)

@@ -9,7 +9,7 @@ import pytest
 from test_esmc_envs import U_LEFT, U_RIGHT, CorridorEnv, RandomEnv
 
 from esmc_agent import ESMCAgent, compiled
-from esmc_agent.acting import MOMENTUM, RANDOM, decide
+from esmc_agent.acting import MOMENTUM, RANDOM, Rules, Situation, decide
 
 
 def drive(agent, env, steps, seed=0, check=None):
@@ -198,7 +198,7 @@ def test_momentum_probability_in_the_agent():
 def test_momentum_heuristic_draws():
     rng = np.random.default_rng(0)
     n = 8000
-    out = [decide(None, [], 2, -0.3, 2, 4, rng, False) for _ in range(n)]
+    out = [decide(None, Situation([], 2, -0.3), Rules(2, 4), rng, False) for _ in range(n)]
     branch = np.array([d.branch for d in out])
     moves = np.array([d.move for d in out])
     assert within_binomial(int((branch == MOMENTUM).sum()), np.full(n, 0.7))
@@ -207,10 +207,10 @@ def test_momentum_heuristic_draws():
     for m in range(4):  # the random movement is uniform over all four
         assert within_binomial(int((rand == m).sum()), np.full(rand.size, 0.25))
     # no previous movement (an episode's first step): always random; deterministic keeps the previous one
-    assert decide(None, [], None, 0.0, 2, 4, rng, False).branch == RANDOM
-    assert all(decide(None, [], 1, -0.9, 2, 4, rng, True).move == 1 for _ in range(50))
+    assert decide(None, Situation([], None, 0.0), Rules(2, 4), rng, False).branch == RANDOM
+    assert all(decide(None, Situation([], 1, -0.9), Rules(2, 4), rng, True).move == 1 for _ in range(50))
     # a plan left over and no predictions: the next movement of the plan
-    d = decide(None, [3, 1], 0, -1.0, 2, 4, rng, False)
+    d = decide(None, Situation([3, 1], 0, -1.0), Rules(2, 4), rng, False)
     assert (d.move, d.branch, d.plan) == (3, 2, [1])
 
 
@@ -256,7 +256,7 @@ def test_exploration_after_the_draw_rejects_the_plan(how):
     rng = np.random.default_rng(2)
     pred = _prediction([1, 0], [0, 2], [-1.0, -1.5])
     n, previous, u = 8000, 3, -0.25
-    out = [decide(pred, [], previous, u, 2, 4, rng, False, how) for _ in range(n)]
+    out = [decide(pred, Situation([], previous, u), Rules(2, 4, how), rng, False) for _ in range(n)]
     branch = np.array([d.branch for d in out])
     assert within_binomial(int((branch == PLAN).sum()), np.full(n, 0.5))
     assert all((d.move, d.plan, d.value, d.p) == (1, [0], -1.0, 0.5) for d in out if d.branch == PLAN)
@@ -267,7 +267,7 @@ def test_exploration_after_the_draw_rejects_the_plan(how):
     for m in range(4):
         assert within_binomial(int((explored == m).sum()), np.full(k, want[m]))
     # deterministic: the best plan always; a tie between best plans is drawn at random
-    assert all(decide(pred, [], previous, u, 2, 4, rng, True, how).branch == PLAN for _ in range(50))
+    assert all(decide(pred, Situation([], previous, u), Rules(2, 4, how), rng, True).branch == PLAN for _ in range(50))
     tie = _prediction([0, 1, 2], [1, 1, 1], [-0.5, -0.5, -2.0])
-    firsts = np.array([decide(tie, [], None, u, 2, 4, rng, True, how).move for _ in range(2000)])
+    firsts = np.array([decide(tie, Situation([], None, u), Rules(2, 4, how), rng, True).move for _ in range(2000)])
     assert set(firsts) == {0, 1} and within_binomial(int((firsts == 0).sum()), np.full(2000, 0.5))

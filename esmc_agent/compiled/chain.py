@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import EUCLIDEAN, EXACT, jit, prange, serial_and_parallel
+from ._jit import EUCLIDEAN, EXACT, jit, jit_inline, prange, serial_and_parallel
+from .records import Chunk, SumRows
 from .scan import depths
 from .sums import add_row, sums
 from .topk import gather, insert, merge, shares, threshold
@@ -85,68 +86,108 @@ def one_step_parts(X, j0, m, S, W0g, Qws, nm, out, metric):
                     o[jj] += abs(xr[jj] * w - qs)
 
 
-def _chained_matches(block, srt, query, lo, hi, hstar, W2, W0, Qcol, qa, settings):
-    """Step 2 for the groups of history length h >= 1: the k nearest successors of every branch.
-
-    A candidate c of group (a, h) is a completed eSMC of (m(t), ..., m(t-h+1)) whose next movement is a
-    and whose successor is completed; its distance to a branch's chained context is the shared part C
-    (the current context against c over h steps, weights of taus 1..h of (a, m(t), ..., m(t-h+1))) plus
-    the one-step part |w0 o(t_c + 1) - w0 o1|. Candidates come from the sorted copy's range
-    lo[a, h - 1] .. hi[a, h - 1] (from :func:`~esmc_agent.compiled.scan.scan_block`) and from the
-    block's tail; those whose C exceeds every branch's k-th distance are skipped (D >= C: exact pruning).
-
-    :param block, srt, query: as :func:`~esmc_agent.compiled.scan.scan_block`.
-    :param hstar: the history length of each first movement's branches (groups: those >= 1).
-    :param W2: the weights, float32 (n_moves, L, (H + 1) * S): [a, h] those of (a, m(t), ..., m(t-h+1)).
-    :param W0: the one-step factors, float32 (n_moves, L, S) (sqrt of the weights for euclidean).
-    :param Qcol: each branch's column (its o1 is X[:S, Qcol]). :param qa: each branch's first movement.
-    :param settings: as :func:`~esmc_agent.compiled.scan.scan_block` (contiguous shares of the chunks of
-        every group, merged).
-    :return: (branch, m2, u2) of every match, by branch, nearest first.
-    """
-    X, codes, m1, m2, u2, n = block.X, block.codes, block.m1, block.m2, block.u2, block.n
-    Xs, orig, m2s = srt.X, srt.orig, srt.m2
-    q, ccodes = query.obs, query.codes
-    S, k, metric, chunk = settings.S, settings.k, settings.metric, settings.chunk
-    nb = Qcol.size
-    n_moves = hstar.size
-    n_tail = n - orig.size
+@jit
+def chain_tasks(step1, n_sorted, n, chunk):
+    """The chunks of step 2's scan as tasks (group a, tail or not, first column, end): for each first
+    movement a predicted at h = hstar[a] >= 1, its range lo[a, h - 1] .. hi[a, h - 1] of the sorted copy,
+    then the block's tail (columns n_sorted .. n - 1); the tasks of a group are contiguous."""
+    lo, hi, hstar = step1.lo, step1.hi, step1.hstar
     count = 0
-    for a in range(n_moves):
+    for a in range(hstar.size):
         if hstar[a] >= 1:
-            count += (hi[a, hstar[a] - 1] - lo[a, hstar[a] - 1] + chunk - 1) // chunk + (n_tail + chunk - 1) // chunk
-    tasks = np.empty((count, 4), np.int64)  # group a, tail or not, first column, end
+            h = hstar[a]
+            count += (hi[a, h - 1] - lo[a, h - 1] + chunk - 1) // chunk + (n - n_sorted + chunk - 1) // chunk
+    tasks = np.empty((count, 4), np.int64)
     i = 0
-    for a in range(n_moves):
+    for a in range(hstar.size):
         h = hstar[a]
         if h < 1:
             continue
         for j0 in range(lo[a, h - 1], hi[a, h - 1], chunk):
             tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 0, j0, min(j0 + chunk, hi[a, h - 1])
             i += 1
-        for j0 in range(orig.size, n, chunk):
+        for j0 in range(n_sorted, n, chunk):
             tasks[i, 0], tasks[i, 1], tasks[i, 2], tasks[i, 3] = a, 1, j0, min(j0 + chunk, n)
             i += 1
-    gstart = np.zeros(n_moves + 1, np.int64)  # the branches by group: order[gstart[a] : gstart[a + 1]]
+    return tasks
+
+
+@jit
+def group_order(first, n_moves):
+    """The branches by group (first movement): branch order[gstart[a] + r] is the r-th of group a, in
+    step-1 order. :return: (gstart (n_moves + 1,), order)."""
+    nb = first.size
+    gstart = np.zeros(n_moves + 1, np.int64)
     for i in range(nb):
-        gstart[qa[i] + 1] += 1
+        gstart[first[i] + 1] += 1
     for a in range(n_moves):
         gstart[a + 1] += gstart[a]
     order = np.empty(nb, np.int64)
     fill = gstart[:n_moves].copy()
     for i in range(nb):
-        order[fill[qa[i]]] = i
-        fill[qa[i]] += 1
-    Qws = np.empty((nb, S), np.float32)  # each branch's o1, weighted for its group, in that order
+        order[fill[first[i]]] = i
+        fill[first[i]] += 1
+    return gstart, order
+
+
+@jit
+def weighted_o1(X, branches, hstar, W0, order, S):
+    """Each branch's o1 times the one-step factors of its group, in group order, float32 (nb, S)."""
+    nb = order.size
+    Qws = np.empty((nb, S), np.float32)
     for r in range(nb):
         i = order[r]
-        a = qa[i]
+        a = branches.first[i]
         for s in range(S):
-            Qws[r, s] = X[s, Qcol[i]] * W0[a, hstar[a], s]
+            Qws[r, s] = X[s, branches.col[i]] * W0[a, hstar[a], s]
+    return Qws
+
+
+@jit_inline
+def candidates(acc, m2p, j0, m, bound, tail, m1, a, depth, h, metric, ok):
+    """ok[jj]: whether column j0 + jj is a candidate of group (a, h): its successor is completed, its
+    shared part C = acc[0, jj] is within ``bound`` (0 for exact matching), and in the tail it is an eSMC
+    of the current sequence for h steps whose next movement is a. :return: how many are."""
+    n_ok = 0
+    for jj in range(m):
+        j = j0 + jj
+        C = acc[0, jj]
+        ok[jj] = not (m2p[j] < 0 or C > bound or (metric == EXACT and C != 0)
+                      or (tail and (m1[j] != a or depth[jj] < h)))
+        n_ok += ok[jj]
+    return n_ok
+
+
+def _chained_matches(block, srt, query, step1, weights, branches, settings):
+    """Step 2 for the groups of history length h >= 1: the k nearest successors of every branch.
+
+    A candidate c of group (a, h) is a completed eSMC of (m(t), ..., m(t-h+1)) whose next movement is a
+    and whose successor is completed; its distance to a branch's chained context is the shared part C
+    (the current context against c over h steps, weights of taus 1..h of (a, m(t), ..., m(t-h+1))) plus
+    the one-step part |w0 o(t_c + 1) - w0 o1|. Candidates come from the sorted copy's range
+    lo[a, h - 1] .. hi[a, h - 1] and from the block's tail (:func:`chain_tasks`); those whose C exceeds
+    every branch's k-th distance are skipped (D >= C: exact pruning).
+
+    :param block, srt, query: as :func:`~esmc_agent.compiled.scan.scan_block`.
+    :param step1: :data:`~esmc_agent.compiled.records.Step1` (groups: the first movements with hstar >= 1).
+    :param weights: :data:`~esmc_agent.compiled.records.ChainWeights`.
+    :param branches: :data:`~esmc_agent.compiled.records.Branches`.
+    :param settings: as :func:`~esmc_agent.compiled.scan.scan_block` (contiguous shares of the chunks of
+        every group, merged).
+    :return: (branch, m2, u2) of every match, by branch, nearest first.
+    """
+    X, codes, m1, m2, u2, n = block.X, block.codes, block.m1, block.m2, block.u2, block.n
+    Xs, orig, m2s = srt.X, srt.orig, srt.m2
+    hstar, W2, W0 = step1.hstar, weights.W2, weights.W0
+    S, k, metric, chunk = settings.S, settings.k, settings.metric, settings.chunk
+    tasks = chain_tasks(step1, orig.size, n, chunk)
+    count = tasks.shape[0]
+    gstart, order = group_order(branches.first, hstar.size)
+    Qws = weighted_o1(X, branches, hstar, W0, order, S)
     widest = 0  # the most branches in a group
-    for a in range(n_moves):
+    for a in range(hstar.size):
         widest = max(widest, gstart[a + 1] - gstart[a])
-    P, TD, TC, TN = shares(settings.threads, count, nb, k)
+    P, TD, TC, TN = shares(settings.threads, count, branches.col.size, k)
     for th in prange(P):
         bd, bc, cnt = TD[th], TC[th], TN[th]
         width = min(chunk, n)  # a task has at most that many columns
@@ -168,16 +209,9 @@ def _chained_matches(block, srt, query, lo, hi, hstar, W2, W0, Qcol, qa, setting
             rows[0] = h * S
             Xp, m2p = (X, m2) if tail else (Xs, m2s)
             if tail:
-                depths(codes, ccodes, j0, m, depth)
-            sums(Xp, j0, m, q, S, rows, W2[a, h : h + 1], 0, S, 1, acc, metric)
-            n_ok = 0
-            for jj in range(m):
-                j = j0 + jj
-                C = acc[0, jj]
-                ok[jj] = not (m2p[j] < 0 or C > bound or (metric == EXACT and C != 0)
-                              or (tail and (m1[j] != a or depth[jj] < h)))
-                n_ok += ok[jj]
-            if n_ok == 0:
+                depths(codes, query.codes, j0, m, depth)
+            sums(Chunk(Xp, j0, m), query.obs, SumRows(rows, W2[a, h : h + 1], 0, S, 1), acc, settings)
+            if candidates(acc, m2p, j0, m, bound, tail, m1, a, depth, h, metric, ok) == 0:
                 continue
             one_step_parts(Xp, j0, m, S, W0[a, h], Qws[g0 : g0 + nm], nm, part_d, metric)
             for r in range(nm):

@@ -6,7 +6,7 @@ import numpy as np
 
 from ._jit import EUCLIDEAN, jit, twin
 from .chain import chained_matches, chained_matches_parallel, one_step_matches
-from .records import AllBlocks, BlockArrays, Query, Settings, SortedCopy, WindowSums
+from .records import AllBlocks, BlockArrays, Branches, ChainWeights, Query, Settings, SortedCopy, Step1, WindowSums
 from .scan import branches, scan_block, scan_block_parallel
 from .windows import sequence_weights
 
@@ -131,7 +131,8 @@ def _predict_step(block, sorted_copy, query, windows, settings, blocks):
                 qi[c], mm[c], uu[c] = sel[pi[j]], pm[j], pu[j]
                 c += 1
         if deepest > 0:
-            pi, pm, pu = _chained(block, sorted_copy, query, lo, hi, hstar, W2, W0, qcol, qa, settings)
+            pi, pm, pu = _chained(block, sorted_copy, query, Step1(lo, hi, hstar), ChainWeights(W2, W0),
+                                  Branches(qcol, qa), settings)
             for j in range(pi.size):
                 qi[c], mm[c], uu[c] = pi[j], pm[j], pu[j]
                 c += 1

@@ -56,3 +56,25 @@ SecondCompletion = namedtuple("SecondCompletion", "m2 u2 col")
 #: the correlation windows of the step's sequences (:meth:`esmc_agent.correlations.CorrelationWindows.arrays`):
 #: their rows, the shift of observations and utility, ring, write position, count, the sums, freshness, W
 WindowState = namedtuple("WindowState", "rows ref_x ref_u ring pos count S3 U2 fresh W")
+
+#: a chunk of columns for the distance sums (:mod:`esmc_agent.compiled.sums`): the contexts X (a block's or
+#: its sorted copy's), the first column j0 and the number of columns m
+Chunk = namedtuple("Chunk", "X j0 m")
+
+#: which sums a scan adds over a chunk: sum g < n runs over the entries f < rows[g], weighted by
+#: W[first + g, offset + f]
+SumRows = namedtuple("SumRows", "rows W first offset n")
+
+#: the columns a sum of :func:`~esmc_agent.compiled.sums.sums_in` runs over: chunk columns starts[g] .. ends[g] - 1
+Ranges = namedtuple("Ranges", "starts ends")
+
+#: step 1's results that step 2 reads: the sorted copy's ranges lo, hi (n_moves, L) of
+#: :func:`~esmc_agent.compiled.scan.ranges`, and the history length predicting each first movement (-1: none)
+Step1 = namedtuple("Step1", "lo hi hstar")
+
+#: the weights of step 2: W2 (n_moves, L, (H + 1) * S), [a, h] those of (a, m(t), ..., m(t-h+1)); W0
+#: (n_moves, L, S), the one-step factors (the square roots of W2's tau = 0 part for euclidean)
+ChainWeights = namedtuple("ChainWeights", "W2 W0")
+
+#: the branches of step 1: each one's column in the current block (its o1 is X[:S, col]) and first movement
+Branches = namedtuple("Branches", "col first")

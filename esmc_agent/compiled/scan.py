@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import jit, prange, serial_and_parallel
+from .records import Chunk, Ranges, SumRows
 from .sums import sums, sums_in
 from .topk import insert, merge, shares, threshold
 
@@ -128,7 +129,7 @@ def _scan_block(block, srt, query, W, settings, n_moves):
                     starts[deepest] = max(lo[v, deepest], j0) - j0
                     ends[deepest] = min(hi[v, deepest], j1) - j0
                     deepest += 1
-                sums_in(Xs, j0, starts, ends, q, S, rows, W, deepest, acc, metric)
+                sums_in(Chunk(Xs, j0, m), Ranges(starts, ends), q, SumRows(rows, W, 0, 0, deepest), acc, settings)
                 for h in range(deepest):
                     thr = threshold(bd, cnt, h, k, metric)
                     for jj in range(starts[h], ends[h]):
@@ -140,7 +141,7 @@ def _scan_block(block, srt, query, W, settings, n_moves):
                 deepest = depths(codes, ccodes, j0, m, depth)
                 for h in range(deepest):
                     rows[h] = (h + 1) * S
-                sums(X, j0, m, q, S, rows, W, 0, 0, deepest, acc, metric)
+                sums(Chunk(X, j0, m), q, SumRows(rows, W, 0, 0, deepest), acc, settings)
                 for h in range(deepest):
                     thr = threshold(bd, cnt, h, k, metric)
                     for jj in range(m):

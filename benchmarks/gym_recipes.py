@@ -18,9 +18,12 @@ random" resamples the seeds in pairs (the same env seed) and takes the ratio of 
 
     python -m benchmarks.gym_recipes                 # the three envs, 5 seeds each, 5,000 steps
     python -m benchmarks.gym_recipes --quick         # a smoke run: 300 steps, 1 seed
+    python -m benchmarks.gym_recipes --envs CartPole-v1 --recipe-exploration momentum --oracle 0
+                                                     # the recipe with the default exploration instead
 
 Writes ``results/gym_recipes/runs.csv`` (one row per env, policy and seed), ``summary.md`` (the table it
-prints), ``summary.json`` (its numbers) and ``versions.json``.
+prints), ``summary.json`` (its numbers) and ``versions.json``; ``runs.csv`` after every seed, so that
+``--from-runs`` makes the table of a run stopped early (or of runs of one env each).
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ class Args:
     oracle: int = 2  # look-ahead of the oracles (0: none)
     oracle_steps: int = 3000  # env steps of each oracle run
     seeds: int = 5
+    recipe_exploration: str | None = None  # replaces the recipes' exploration (None: the recipe's own)
     out: str = "results/gym_recipes"
     quick: bool = False
 
@@ -78,7 +82,8 @@ def run_agent(env_id: str, seed: int, a: Args, recipe: bool) -> dict:
     """One learning run: the recipe's utility and settings, or ``utility="scaled"`` with the defaults."""
     env = gym.make(env_id)
     if recipe:
-        agent = RECIPES[env_id].agent(env, seed=seed)
+        agent = RECIPES[env_id].agent(env, seed=seed, **({"exploration": a.recipe_exploration}
+                                                         if a.recipe_exploration else {}))
     else:
         agent = ESMCAgent(env, utility="scaled", seed=seed)
     agent.learn(a.steps)
@@ -206,7 +211,8 @@ def table(summary: dict, a: Args) -> str:
              "| env | better | recipe | policy | late (learning) | frozen | episodes reaching `terminated` |",
              "|---|---|---|---|---|---|---|"]
     for env_id, s in summary.items():
-        settings = ", ".join(f"{k}={v!r}" for k, v in s["settings"].items())
+        settings = ", ".join(f"{k}={v!r}" for k, v in {**s["settings"], **(
+            {"exploration": a.recipe_exploration} if a.recipe_exploration else {})}.items())
         recipe = f"`{s['utility']}`" + (f", {settings}" if settings else "")
         for policy, c in s["policies"].items():
             lines.append(f"| {env_id} | {s['better']} | {recipe} | {policy} | {cell(c['late'])} | {cell(c['frozen'])} "
@@ -219,6 +225,27 @@ def table(summary: dict, a: Args) -> str:
     return "\n".join(lines) + "\n"
 
 
+def write_runs(path: Path, rows: list[dict]) -> None:
+    """Write the rows as CSV (one per env, policy and seed)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text(path, buf.getvalue())
+
+
+def read_runs(paths: list[str]) -> list[dict]:
+    """:return: the rows of runs.csv files, with their numbers as numbers."""
+    rows = []
+    for path in paths:
+        with open(path) as f:
+            for r in csv.DictReader(f):
+                rows.append({"env": r["env"], "policy": r["policy"], "seed": int(r["seed"]),
+                             "episodes": int(r["episodes"]), "reached": int(r["reached"]),
+                             **{c: float(r[c]) for c in ("mean_length", "late_length", "frozen_length")}})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -226,12 +253,25 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("--envs", nargs="+", default=d.envs, choices=list(RECIPES))
     for name in ("steps", "eval_episodes", "oracle", "oracle_steps", "seeds"):
         p.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(d, name))
+    p.add_argument("--recipe-exploration", choices=["momentum", "random", "other"],
+                   help="replace the recipes' exploration (default: each recipe's own)")
     p.add_argument("--out", default=d.out)
     p.add_argument("--quick", action="store_true", help="smoke run: 300 steps, 1 seed, 1 frozen episode, "
                                                         "oracles of 60 steps")
-    a = Args(**vars(p.parse_args(argv)))
+    p.add_argument("--from-runs", nargs="+", metavar="CSV",
+                   help="no runs: the table of these runs.csv files (the arguments say how they were run)")
+    ns = vars(p.parse_args(argv))
+    from_runs = ns.pop("from_runs")
+    a = Args(**ns)
     if a.quick:
         a.steps, a.eval_episodes, a.seeds, a.oracle_steps = 300, 1, 1, 60
+    if from_runs:
+        rows = read_runs(from_runs)
+        a.envs = [e for e in RECIPES if any(r["env"] == e for r in rows)]
+        a.seeds = max(r["seed"] for r in rows) + 1
+        text = table(summarise(rows, a), a)
+        print(text)
+        return rows
     rows = []
     for env_id in a.envs:
         for seed in range(a.seeds):
@@ -247,12 +287,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
                              **run_oracle(env_id, seed, a.oracle, a.oracle_steps, None)})
             print(f"{env_id} seed {seed}: " + ", ".join(f"{r['policy']} {r['late_length']:.1f}" for r in rows[n0:])
                   + f" ({time.time() - t0:.0f} s)", flush=True)
+            write_runs(Path(a.out) / "runs.csv", rows)  # after every seed: a stopped run keeps what it did
     out = Path(a.out)
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    write_text(out / "runs.csv", buf.getvalue())
     summary = summarise(rows, a)
     text = table(summary, a)
     write_text(out / "summary.md", text)

@@ -35,6 +35,11 @@ def test_gym_recipes_quick_writes_its_table(tmp_path):
     ratio = summary["CartPole-v1"]["recipe_over_random"]
     assert ratio[0] == pytest.approx(float(recipe["late_length"]) / float(rows[2]["late_length"]))
     assert f"CartPole-v1: recipe / random (late) = {ratio[0]:.2f}" in r.stdout
+    # the table again from the runs file alone (the arguments that made it: --quick)
+    again = subprocess.run([sys.executable, "-m", "benchmarks.gym_recipes", "--quick", "--from-runs",
+                            str(out / "runs.csv")], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert again.stdout.strip() == (out / "summary.md").read_text().strip()
 
 
 def test_intervals_by_hand():

@@ -60,6 +60,7 @@ class Args:
     oracle: int = 2  # look-ahead of the oracles (0: none)
     oracle_steps: int = 3000  # env steps of each oracle run
     seeds: int = 5
+    first_seed: int = 0  # seeds first_seed .. first_seed + seeds - 1 (one run split over processes)
     recipe_exploration: str | None = None  # replaces the recipes' exploration (None: the recipe's own)
     out: str = "results/gym_recipes"
     quick: bool = False
@@ -235,11 +236,15 @@ def write_runs(path: Path, rows: list[dict]) -> None:
 
 
 def read_runs(paths: list[str]) -> list[dict]:
-    """:return: the rows of runs.csv files, with their numbers as numbers."""
-    rows = []
+    """:return: the rows of runs.csv files, with their numbers as numbers; a row of an (env, policy, seed)
+    already read is left out (a seed run twice gives the same numbers)."""
+    rows, seen = [], set()
     for path in paths:
         with open(path) as f:
             for r in csv.DictReader(f):
+                if (r["env"], r["policy"], r["seed"]) in seen:
+                    continue
+                seen.add((r["env"], r["policy"], r["seed"]))
                 rows.append({"env": r["env"], "policy": r["policy"], "seed": int(r["seed"]),
                              "episodes": int(r["episodes"]), "reached": int(r["reached"]),
                              **{c: float(r[c]) for c in ("mean_length", "late_length", "frozen_length")}})
@@ -251,7 +256,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     d = Args()
     p.add_argument("--envs", nargs="+", default=d.envs, choices=list(RECIPES))
-    for name in ("steps", "eval_episodes", "oracle", "oracle_steps", "seeds"):
+    for name in ("steps", "eval_episodes", "oracle", "oracle_steps", "seeds", "first_seed"):
         p.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(d, name))
     p.add_argument("--recipe-exploration", choices=["momentum", "random", "other"],
                    help="replace the recipes' exploration (default: each recipe's own)")
@@ -268,13 +273,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
     if from_runs:
         rows = read_runs(from_runs)
         a.envs = [e for e in RECIPES if any(r["env"] == e for r in rows)]
-        a.seeds = max(r["seed"] for r in rows) + 1
+        rows.sort(key=lambda r: (list(RECIPES).index(r["env"]), r["seed"], POLICIES.index(r["policy"])))
+        a.seeds = len({r["seed"] for r in rows})
         text = table(summarise(rows, a), a)
         print(text)
         return rows
     rows = []
     for env_id in a.envs:
-        for seed in range(a.seeds):
+        for seed in range(a.first_seed, a.first_seed + a.seeds):
             t0 = time.time()
             n0 = len(rows)
             rows.append({"env": env_id, "policy": "recipe", "seed": seed, **run_agent(env_id, seed, a, True)})

@@ -27,7 +27,9 @@ class ESMCConfig:
     :param window: W, repetitions of a movement sequence in its correlation window (paper: 100).
     :param exploration: the movement of an exploration step (the draw rejected the best plan):
         ``"momentum"`` (the momentum heuristic, the paper's reading), ``"random"`` (uniform) or
-        ``"other"`` (uniform over the movements other than the rejected plan's first). Choice.
+        ``"other"`` (uniform over the movements other than the rejected plan's first). Choice, made on
+        RobotinoBox alone (:class:`~esmc_agent.ESMCAgent` gives the measurements, and CartPole's, where
+        ``"random"`` does better).
     :param seed: seed of the agent's own generator (``None``: fresh entropy); also seeds the env's
         first reset in :meth:`ESMCAgent.learn`.
     """

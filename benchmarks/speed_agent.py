@@ -1,6 +1,7 @@
 """Speed of the eSMC agent: time per step (act + observe) at 1e3 .. 1e6 stored eSMCs, against the env's step.
 
     python -m benchmarks.speed_agent [--quick] [--threads N [N ...]] [--passes N] [--out DIR]
+    python -m benchmarks.speed_agent --against COMMIT [--ab-steps N] [--ab-sizes N ...]   # call by call
 
 The memory is filled synthetically, by writing records straight into the memory arrays: a template of
 real steps (the correlation agent's own first learning steps in RobotinoBox-v1, the default env, so sequences and
@@ -222,6 +223,95 @@ def run(quick: bool = False, args: AgentSpeedArgs | None = None) -> dict:
             "rows": rows}
 
 
+def against_package(commit: str, where: str | Path) -> object:
+    """``esmc_agent`` of another commit, importable beside this one: ``git archive`` of its package into
+    ``where``/esmc_against (relative imports only, so it runs as it was; its numba cache is its own, and
+    kept there for the next run against the same commit).
+
+    :return: the imported package.
+    """
+    import importlib
+    import io
+    import shutil
+    import subprocess
+    import sys
+    import tarfile
+
+    where = Path(where)
+    root = Path(__file__).resolve().parent.parent
+    data = subprocess.run(["git", "-C", str(root), "archive", commit, "esmc_agent"], check=True,
+                          capture_output=True).stdout
+    target = where / "esmc_against"
+    marker = target / "COMMIT"
+    if not (marker.exists() and marker.read_text() == commit):  # else reuse it, with its numba cache
+        if target.exists():
+            shutil.rmtree(target)
+        with tarfile.open(fileobj=io.BytesIO(data)) as tar:
+            tar.extractall(where, filter="data")
+        (where / "esmc_agent").rename(target)
+        marker.write_text(commit)
+    sys.path.insert(0, str(where))
+    return importlib.import_module("esmc_against")
+
+
+def ab(against, sizes: tuple[int, ...], steps: int, seed: int = 0) -> list[dict]:
+    """Call by call against another version's compiled prediction: in one process, each ``predict_step``
+    call of a learning loop (one thread, RobotinoBox-v1, the benchmark's fill) runs both versions' kernel
+    on the same arguments, the results asserted equal, alternating which runs first. Only the call that
+    runs first, right after the env step, is judged (the second finds warm caches).
+
+    :param against: the other version's package (:func:`against_package`).
+    :return: per size: the median first-call time of each version and their ratio (this / other).
+    """
+    from esmc_agent import planning
+
+    args = AgentSpeedArgs(template_steps=800, seed=seed)
+    env, _ = make_env()
+    rng = np.random.default_rng(seed)
+    tpl = template(env, args)
+    new_fn, old_fn = compiled.predict_step, against.compiled.predict_step
+    rows = []
+    for size in sizes:
+        data = synthetic(tpl, size // 4 + 2, env, rng)
+        agent = ESMCAgent(env, metric=args.metric, seed=seed)
+        fill(agent, data)
+        first = {"this": [], "other": []}
+        calls = [0]
+
+        def both(*a):
+            order = [("this", new_fn), ("other", old_fn)]
+            if calls[0] % 2:
+                order.reverse()
+            calls[0] += 1
+            out = {}
+            for i, (name, fn) in enumerate(order):
+                t0 = time.perf_counter()
+                out[name] = fn(*a)
+                if i == 0:
+                    first[name].append(time.perf_counter() - t0)
+            for x, y in zip(out["this"], out["other"]):
+                if not np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True):
+                    raise AssertionError("the two versions' predictions differ")
+            return out["this"]
+
+        planning.compiled.predict_step = both
+        try:
+            obs, _ = env.reset(seed=seed + 1)
+            agent.reset_context()
+            for _ in range(steps):
+                obs, r, term, trunc, info = env.step(agent.act(obs))
+                agent.observe(obs, r, term, trunc, info)
+                if term or trunc:
+                    obs, _ = env.reset()
+        finally:
+            planning.compiled.predict_step = new_fn
+        warm = [x[10:] for x in (first["this"], first["other"])]  # the first calls compile
+        rows.append({"stored_esmcs": int(agent.memory.total), "calls": calls[0],
+                     "this_ms": 1e3 * float(np.median(warm[0])), "other_ms": 1e3 * float(np.median(warm[1])),
+                     "ratio": float(np.median(warm[0]) / np.median(warm[1]))})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions, up to 1e5 stored eSMCs")
@@ -230,7 +320,23 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--passes", type=int, default=1,
                         help="passes over the same trajectory; each step keeps its fastest (default: 1)")
     parser.add_argument("--out", default="results/speed", help="folder for agent_speed.json")
+    parser.add_argument("--against", metavar="COMMIT",
+                        help="instead: the compiled prediction call by call against this commit's (see ab())")
+    parser.add_argument("--ab-steps", type=int, default=500, help="--against: learning steps per size")
+    parser.add_argument("--ab-sizes", type=int, nargs="+", default=[1_000, 10_000, 40_000, 100_000],
+                        help="--against: stored eSMCs")
     ns = parser.parse_args(argv)
+    if ns.against:
+        import tempfile
+
+        where = Path(tempfile.gettempdir()) / f"esmc_against_{ns.against}"  # kept: its compiled kernels too
+        where.mkdir(exist_ok=True)
+        rows = ab(against_package(ns.against, where), tuple(ns.ab_sizes), ns.ab_steps)
+        print(f"predict_step call by call, this checkout against {ns.against} (median of the first calls, 1 thread):")
+        for r in rows:
+            print(f"{r['stored_esmcs']:>10,} stored: {r['this_ms']:.3f} ms against {r['other_ms']:.3f} ms, "
+                  f"ratio {r['ratio']:.3f} ({r['calls']} calls)")
+        return {"benchmark": "agent_ab", "against": ns.against, "rows": rows}
     if min(ns.threads) < 1:
         parser.error(f"--threads takes numbers >= 1, got {ns.threads}")
     if ns.passes < 1:

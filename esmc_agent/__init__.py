@@ -5,6 +5,7 @@ step beside its paper equation. Modules, one idea each: :mod:`~esmc_agent.featur
 [0, 1]), :mod:`~esmc_agent.memory` (the stored eSMCs), :mod:`~esmc_agent.correlations` (sliding
 sensor-utility correlations), :mod:`~esmc_agent.planning` (the reference or the compiled prediction),
 :mod:`~esmc_agent.acting` (the four branches), :mod:`~esmc_agent.utility` (u(t) from the env's reward),
+:mod:`~esmc_agent.recipes` (named utilities and settings for CartPole, Acrobot and MountainCar),
 :mod:`~esmc_agent.agent` (the API; :mod:`~esmc_agent.persistence` writes its state); for speed,
 :mod:`~esmc_agent.compiled` (a step's prediction and record compiled with numba, where it is
 installed, one module per stage) and :mod:`~esmc_agent.layout` (each block's records sorted by

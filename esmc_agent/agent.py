@@ -55,8 +55,8 @@ class ESMCAgent:
       3,600 epochs; collision rate in epochs 2,400-3,600 / mean utility): momentum 0.144 / -0.60,
       random 0.122 / -0.67, other 0.141 / -0.76 (a uniformly random policy: 0.135-0.148 / -1.03).
       Momentum stays the default: the paper's reading and the best utility, the quantity maximised. That
-      choice was made on RobotinoBox alone. Elsewhere it can hurt: where the utility stays near one value
-      other than 0, the heuristic keeps pushing one way. On CartPole-v1 with the recipe's utility
+      choice was made on RobotinoBox alone. Elsewhere it can hurt: where the utility stays near 0, the
+      heuristic keeps pushing one way. On CartPole-v1 with the recipe's utility
       (:mod:`esmc_agent.recipes`, 5,000 steps, seeds 0-4) late episodes lasted 120.9 steps with momentum
       and 144.1 with ``"random"`` (paired difference +23.1, 95 % interval -0.5 to +44.5); the CartPole
       recipe therefore sets ``exploration="random"``, while Acrobot's keeps momentum, which pumps energy;

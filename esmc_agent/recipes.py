@@ -6,9 +6,10 @@ alive" (CartPole's +1 every step) or only "not there yet" (Acrobot's and Mountai
 does not: under ``utility="scaled"`` every step looks the same until the end, which is either too late
 to avoid (the pole past saving) or hundreds of steps away (the goal). A graded utility of a quantity
 that the action changes at once (an angular velocity, a mechanical energy) does. Where the utility
-stays near one value that is not 0, the momentum heuristic (continue with p = 1 + u) keeps pushing one
-way or never continues; ``exploration="random"`` then explores better. CartPole's recipe uses it
-(seed 0, 5,000 steps: late episodes of 154 steps against 111 with the momentum default); Acrobot's
+stays near 0, the momentum heuristic (continue with p = 1 + u) keeps pushing one way, and near -1 it
+never continues; ``exploration="random"`` may then explore better. CartPole's recipe uses it
+(seeds 0-4, 5,000 steps: late episodes of 144.1 steps against 120.9 with the momentum default;
+paired, +23.1 with a 95 % interval of -0.5 to +44.5); Acrobot's
 keeps the momentum default, which keeps a torque and so pumps energy (seed 0: 367 against 500 with
 random exploration, shorter is better); on MountainCar both stay at the 200-step limit.
 

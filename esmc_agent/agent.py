@@ -58,7 +58,7 @@ class ESMCAgent:
       choice was made on RobotinoBox alone. Elsewhere it can hurt: where the utility stays near 0, the
       heuristic keeps pushing one way. On CartPole-v1 with the recipe's utility
       (:mod:`esmc_agent.recipes`, 5,000 steps, seeds 0-4) late episodes lasted 120.9 steps with momentum
-      and 144.1 with ``"random"`` (paired difference +23.1, 95 % interval -0.5 to +44.5); the CartPole
+      and 144.1 with ``"random"`` (paired difference +23.1, 95 % interval -0.4 to +44.5); the CartPole
       recipe therefore sets ``exploration="random"``, while Acrobot's keeps momentum, which pumps energy;
     - channels with an infinite bound (or |bound| >= 1e30) are scaled by the running min/max of the
       observations seen while learning (``scaling`` says which); bounded channels by the Box bounds;

@@ -9,7 +9,7 @@ that the action changes at once (an angular velocity, a mechanical energy) does.
 stays near 0, the momentum heuristic (continue with p = 1 + u) keeps pushing one way, and near -1 it
 never continues; ``exploration="random"`` may then explore better. CartPole's recipe uses it
 (seeds 0-4, 5,000 steps: late episodes of 144.1 steps against 120.9 with the momentum default;
-paired, +23.1 with a 95 % interval of -0.5 to +44.5); Acrobot's
+paired, +23.1 with a 95 % interval of -0.4 to +44.5); Acrobot's
 keeps the momentum default, which keeps a torque and so pumps energy (seed 0: 367 against 500 with
 random exploration, shorter is better); on MountainCar both stay at the 200-step limit.
 

@@ -16,10 +16,10 @@ from .config import PLAN, ESMCConfig
 from .context import Context
 from .correlations import CorrelationWindows
 from .features import FeatureScaler
-from .log import StepLog
+from .log import Row, StepLog
 from .memory import Memory, sequence_code
 from .planning import Planner, Prediction
-from .utility import Utility, UtilitySpec, from_utility_fn
+from .utility import Utility, UtilitySpec, from_utility_fn, named
 
 #: version of the layout of :meth:`ESMCAgent.state` (and of the save format; version 1 had no utility)
 STATE_VERSION = 2
@@ -54,7 +54,12 @@ class ESMCAgent:
       ``exploration="random"``/``"other"`` are the alternatives. Measured in RobotinoBox-v0 (seeds 0-2,
       3,600 epochs; collision rate in epochs 2,400-3,600 / mean utility): momentum 0.144 / -0.60,
       random 0.122 / -0.67, other 0.141 / -0.76 (a uniformly random policy: 0.135-0.148 / -1.03).
-      Momentum stays the default: the paper's reading and the best utility, the quantity maximised;
+      Momentum stays the default: the paper's reading and the best utility, the quantity maximised. That
+      choice was made on RobotinoBox alone. Elsewhere it can hurt: where the utility stays near 0, the
+      heuristic keeps pushing one way. On CartPole-v1 with the recipe's utility
+      (:mod:`esmc_agent.recipes`, 5,000 steps, seeds 0-4) late episodes lasted 120.9 steps with momentum
+      and 144.1 with ``"random"`` (paired difference +23.1, 95 % interval -0.4 to +44.5); the CartPole
+      recipe therefore sets ``exploration="random"``, while Acrobot's keeps momentum, which pumps energy;
     - channels with an infinite bound (or |bound| >= 1e30) are scaled by the running min/max of the
       observations seen while learning (``scaling`` says which); bounded channels by the Box bounds;
     - observations are stored as float32 (exact matching compares float32 values);
@@ -85,8 +90,10 @@ class ESMCAgent:
     :param utility: the utility u(t) of a step (:mod:`esmc_agent.utility`). ``"reward"`` (default, the paper):
         the reward, which the paper's rules assume is in [-U, 0] with 0 best (a reward above 0 warns, once);
         ``"scaled"``: the reward mapped to [-1, 0] by the running range of the rewards seen, a terminated
-        step -1 (the worst), -0.5 until the range is known; or a callable
-        ``f(reward, terminated, truncated, info) -> float`` (code is not saved: pass it again to :meth:`load`).
+        step -1 (the worst), -0.5 until the range is known; a named utility (a
+        :class:`~esmc_agent.utility.NamedUtility` or its name, such as the recipes' ``"cartpole"``; saved by
+        name, loads by itself); or a callable ``f(reward, terminated, truncated, info) -> float`` (code is
+        not saved: pass it again to :meth:`load`).
     :param utility_fn: deprecated: ``utility_fn(reward, info)``, now ``utility=lambda r, term, trunc, info: ...``
         (still accepted, with a ``DeprecationWarning``).
     :param config: all hyperparameters at once (then leave the keyword ones at their defaults).
@@ -112,7 +119,8 @@ class ESMCAgent:
 
     @property
     def utility(self) -> UtilitySpec:
-        """:return: the utility this agent learns with: ``"reward"``, ``"scaled"`` or the callable (read-only)."""
+        """:return: the utility this agent learns with: ``"reward"``, ``"scaled"``, the named utility or the
+        callable (read-only)."""
         u = self._utility
         return u.mode if u.fn is None else u.fn
 
@@ -148,6 +156,7 @@ class ESMCAgent:
             raise TypeError(f"the observation space must be gymnasium.spaces.Box, got {obs_space!r}")
         self.config = config
         self._utility = utility
+        self._rules = acting.Rules(config.horizon, int(action_space.n), config.exploration)
         self.n_moves, self._start = int(action_space.n), int(action_space.start)
         S, H = int(np.prod(obs_space.shape, dtype=np.int64)), config.history
         if (self.n_moves + 1) ** (H + 1) >= 2**62:
@@ -263,19 +272,18 @@ class ESMCAgent:
             raise RuntimeError("observe() needs the action of a preceding act() call")
         info = {} if info is None else info
         x = self._scaler.check(next_obs)
-        u = self._utility(reward, terminated, truncated, info)
+        u = self._utility(reward, terminated, truncated, info, next_obs)
         self._scaler.update(x)
         decision, pred = self._decision
         m = ctx.pending
         self._record(ctx, m, x.astype(np.float32), u)
         ctx.u, ctx.pending, self._decision = u, None, None
         self._observed = next_obs
-        self.log.append(  # the columns of esmc_agent.log.COLUMNS, in order
-            ctx.obs[: self.memory.S], info, m + self._start, float(reward), u, decision.branch,
-            0 if pred is None else pred.n_similar, math.nan if pred is None else pred.max_distance,
-            decision.value, decision.p,
-            pred.level[m] if decision.branch == PLAN and pred is not None else -1,
-            bool(terminated), bool(truncated))
+        self.log.append(ctx.obs[: self.memory.S], info, Row(
+            m + self._start, float(reward), u, decision.branch, 0 if pred is None else pred.n_similar,
+            math.nan if pred is None else pred.max_distance, decision.value, decision.p,
+            pred.level[m] if decision.branch == PLAN and pred is not None else -1, bool(terminated),
+            bool(truncated)))
         self.num_timesteps += 1
         if terminated or truncated:
             ctx.reset()
@@ -319,8 +327,7 @@ class ESMCAgent:
             mem = self.memory
             u = pred.u_estimate if pred is not None else (mem.u_sum / mem.u_count if mem.u_count else 0.0)
         previous = ctx.moves[0] if ctx.length else None
-        decision = acting.decide(pred, ctx.plan, previous, u, self.config.horizon, self.n_moves, rng,
-                                 deterministic, self.config.exploration)
+        decision = acting.decide(pred, acting.Situation(ctx.plan, previous, u), self._rules, rng, deterministic)
         return decision, pred
 
     # ----- evaluation -----------------------------------------------------------------------------
@@ -444,8 +451,9 @@ class ESMCAgent:
         :param state: data from :meth:`state` (not modified).
         :param env: the env to learn in (its spaces and channel names must match the saved ones), or None
             for an agent that only predicts.
-        :param utility: None: the saved one (``"reward"`` or ``"scaled"``, with its running range); a
-            callable is not saved, so an agent saved with one needs it here again. Given, it replaces the
+        :param utility: None: the saved one (``"reward"`` or ``"scaled"``, with its running range, or a
+            named utility, made again from its registered name); a callable is not saved, so an agent saved
+            with one needs it here again. Given, it replaces the
             saved utility (keeping the saved range and warning state where the mode is the same).
         :return: the agent.
         :raises ValueError: for another state version, spaces that differ from ``env``'s, or a missing callable.
@@ -465,7 +473,10 @@ class ESMCAgent:
             if saved["mode"] == "callable":
                 raise ValueError(f"this agent was saved with a callable utility ({saved['name']}); code is not saved: "
                                  "pass it again, ESMCAgent.load(path, utility=f)")
-            utility = saved["mode"]
+            utility = saved["mode"] if saved["mode"] != "named" else saved["name"]
+            if saved["mode"] == "named" and named(saved["name"]) is None:
+                raise ValueError(f"this agent was saved with the named utility {saved['name']!r}, which is not "
+                                 "registered here: import the module that registers it, or pass utility=")
         u = Utility(utility)
         if u.mode == saved["mode"]:
             u.set_state(saved)
@@ -496,7 +507,7 @@ class ESMCAgent:
         :param path: file to write.
         """
         state = self.state()
-        if self._utility.fn is not None:
+        if self._utility.fn is not None and self._utility.obs_fn is None:
             warnings.warn(f"the utility is a callable ({self._utility.name}), and code is not saved: "
                           "ESMCAgent.load(path, utility=f) needs it again", UserWarning, stacklevel=2)
         persistence.save(state, path)

@@ -320,14 +320,8 @@ class VectorSensorFailure(gym.vector.VectorWrapper):
         return np.array([r.failing for r in self.robots])
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
-        from robotino_env.vector import reset_mask, robot_seeds
-
+        mask, obs, infos = _reset_robots(self, seed, options)
         n = self.num_envs
-        seeds, (mask, _) = robot_seeds(seed, n), reset_mask(options, n)
-        mask = np.ones(n, dtype=np.bool_) if mask is None else mask
-        for i in np.flatnonzero(mask):
-            self.robots[i]._before_reset(seeds[i])
-        obs, infos = self.env.reset(seed=seed, options=options)
         obs = np.array(obs, copy=True)
         for i in np.flatnonzero(mask):
             obs[i] = self.robots[i]._after_reset(obs[i], {})[0]
@@ -370,14 +364,7 @@ class VectorDistractorChannels(gym.vector.VectorWrapper):
         self._last = np.zeros(self.observation_space.shape, dtype=self.observation_space.dtype)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
-        from robotino_env.vector import reset_mask, robot_seeds
-
-        n = self.num_envs
-        seeds, (mask, _) = robot_seeds(seed, n), reset_mask(options, n)
-        mask = np.ones(n, dtype=np.bool_) if mask is None else mask
-        for i in np.flatnonzero(mask):
-            self.robots[i]._before_reset(seeds[i])
-        obs, infos = self.env.reset(seed=seed, options=options)
+        mask, obs, infos = _reset_robots(self, seed, options)
         for i in np.flatnonzero(mask):  # the robots not reset keep their last observation
             self._last[i] = self.robots[i].observation(obs[i])
         return self._last.copy(), infos
@@ -485,3 +472,18 @@ class PerRobot(gym.vector.VectorWrapper):
             out = self.env.unwrapped._add_info(out, info, i)
         self._autoreset = np.logical_or(terminated, truncated)
         return self._last.copy(), rewards, terminated, truncated, out
+
+
+def _reset_robots(wrapper: Any, seed: Any, options: Any) -> tuple[np.ndarray, Any, dict]:
+    """A vector wrapper's reset: the robots in the reset mask get their single wrapper's
+    ``_before_reset`` with their own seed (s + i, or one of a list), then the env resets.
+    Returns the mask (all robots without one), the env's observations and infos."""
+    from robotino_env.vector import reset_mask, robot_seeds
+
+    n = wrapper.num_envs
+    seeds, (mask, _) = robot_seeds(seed, n), reset_mask(options, n)
+    mask = np.ones(n, dtype=np.bool_) if mask is None else mask
+    for i in np.flatnonzero(mask):
+        wrapper.robots[i]._before_reset(seeds[i])
+    obs, infos = wrapper.env.reset(seed=seed, options=options)
+    return mask, obs, infos

@@ -78,7 +78,9 @@ RESULT_LIBRARIES: tuple[tuple[str, str], ...] = (("mujoco", "exact"), ("numpy", 
 #: bump when what the fingerprint covers changes: records of an earlier version count as other code
 #: (``--replot`` draws them with a warning, a resume reruns them). 1 (no "fingerprint" key): every .py
 #: of esmc_agent and robotino_env. 2: the modules a simulated run imports, the model files, the libraries.
-FINGERPRINT_VERSION = 2
+#: 3: as 2, with the modules followed from the sweeps (:data:`SIMULATION_ENTRIES`) instead of from every
+#: module of ``benchmarks``, which had brought the real robot's client and the twin back in.
+FINGERPRINT_VERSION = 3
 _HASH_CACHE: dict[tuple, str] = {}
 
 
@@ -86,9 +88,10 @@ def code_fingerprint(run: Run | None = None) -> dict[str, dict[str, Any]]:
     """What a simulated run's numbers depend on besides its config: {part: {"path", "sha256", ...}} for
 
     - each of :data:`CODE_PACKAGES`: a SHA-256 over the package's modules that a simulated run imports
-      (:func:`simulated_modules`: from the package's ``__init__`` and from the modules ``benchmarks``
-      imports, following every import statement, also those inside functions); a module nothing of that
-      imports (a real-robot client, a server) is left out, so changing it reruns nothing;
+      (:func:`simulated_modules`: from the package's ``__init__``, the sweeps of :data:`SIMULATION_ENTRIES`
+      and the run's own module, following every import statement, also those inside functions); a
+      module only the rest imports (the real robot's client, the twin's server) is left out, so
+      changing it reruns nothing;
     - ``model``: the MJCF scene the run's env loads (``run.model_xml()``, a user's ``xml_file``; default
       the bundled ``assets/robotino/scene.xml``) with every file it names (includes, meshes, textures);
     - ``libraries``: the versions of :data:`RESULT_LIBRARIES` and of ``run.libraries()``;
@@ -98,7 +101,7 @@ def code_fingerprint(run: Run | None = None) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for name in CODE_PACKAGES:
         root = Path(importlib.import_module(name).__file__).parent
-        files = simulated_modules(name)
+        files = simulated_modules(name, _entries(run))
         out[name] = {"path": str(root), "sha256": _hash_files(root, files)}
     xml = getattr(run, "model_xml", lambda: None)() if run is not None else None
     out["model"] = model_fingerprint(xml)
@@ -109,6 +112,14 @@ def code_fingerprint(run: Run | None = None) -> dict[str, dict[str, Any]]:
                         "sha256": hashlib.sha256(json.dumps(versions, sort_keys=True).encode()).hexdigest()[:16]}
     out["fingerprint"] = {"path": "", "sha256": str(FINGERPRINT_VERSION)}
     return out
+
+
+def _entries(run: Run | None) -> tuple[str, ...]:
+    """Where a run's code starts: the sweeps, and the run's own module when it is not one of theirs."""
+    own = type(run).__module__ if run is not None else None
+    if own is None or own == "__main__" or any(own == e or own.startswith(e + ".") for e in SIMULATION_ENTRIES):
+        return SIMULATION_ENTRIES
+    return SIMULATION_ENTRIES + (own,)
 
 
 @functools.lru_cache(maxsize=None)
@@ -158,48 +169,63 @@ def _imports_of(path: Path, module: str, is_package: bool) -> set[str]:
     return names
 
 
-def _module_file(root: Path, package: str, module: str) -> Path | None:
-    parts = module.split(".")
-    if parts[0] != package:
+#: the modules a simulated run's code starts from: the sweeps (and, in :func:`code_fingerprint`, the run's own
+#: module). ``benchmarks.real`` (a real robot's runs), ``benchmarks.speed*`` and ``benchmarks.identify`` are not
+#: sweeps: the package modules only they import (the REST client and twin, the API2 binding) rerun nothing.
+SIMULATION_ENTRIES = ("benchmarks.compare", "benchmarks.paper")
+
+
+def _module_file(module: str) -> Path | None:
+    """The .py file of a module (a package's ``__init__.py``), found without importing it."""
+    import importlib.util
+
+    loaded = sys.modules.get(module)
+    if loaded is not None:
+        f = getattr(loaded, "__file__", None)
+        return Path(f).resolve() if f and f.endswith(".py") else None
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):  # a parent that is no package, or a name that is no module
         return None
-    rel = root.joinpath(*parts[1:])
-    for f in (rel / "__init__.py", rel.with_suffix(".py")):
-        if f.is_file():
-            return f
-    return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    return Path(spec.origin).resolve()
 
 
-def simulated_modules(package: str, entry: Path | None = None) -> list[Path]:
-    """The package's .py files that a simulated run imports: from ``<package>/__init__.py`` and from the
-    modules of the package that ``benchmarks`` (``entry``: a folder of .py files) imports, the closure
-    over every import statement (inside functions too; with each module its parent packages)."""
+def simulated_modules(package: str, entries: Sequence[str] | None = None) -> list[Path]:
+    """The package's .py files that a simulated run imports: the closure over every import statement
+    (inside functions too; with each module its parent packages) from ``<package>/__init__`` and from
+    ``entries`` (default :data:`SIMULATION_ENTRIES`), followed through the entries' own packages
+    (``benchmarks``) and ``package``, never into other libraries."""
+    entries = tuple(SIMULATION_ENTRIES if entries is None else entries)
     root = Path(importlib.import_module(package).__file__).parent
-    entry = Path(__file__).resolve().parent if entry is None else entry
-    stamp = tuple((str(f), f.stat().st_size, f.stat().st_mtime_ns) for d in (root, entry) for f in sorted(d.rglob("*.py")))
-    if _MODULES_CACHE.get(package, (None,))[0] != stamp:
-        _MODULES_CACHE[package] = (stamp, _closure(package, root, entry))
-    return list(_MODULES_CACHE[package][1])
+    tops = {package} | {e.split(".")[0] for e in entries}
+    dirs = [root] + [f.parent for f in (_module_file(t) for t in sorted(tops - {package})) if f is not None]
+    stamp = (entries, tuple((str(f), f.stat().st_size, f.stat().st_mtime_ns) for d in dirs for f in sorted(d.rglob("*.py"))))
+    key = (package, entries)
+    if _MODULES_CACHE.get(key, (None,))[0] != stamp:
+        _MODULES_CACHE[key] = (stamp, _closure(package, root, entries, tops))
+    return list(_MODULES_CACHE[key][1])
 
 
-_MODULES_CACHE: dict[str, tuple[tuple, list[Path]]] = {}  # package -> (the files' stamp, its modules)
+_MODULES_CACHE: dict[tuple, tuple[tuple, list[Path]]] = {}  # (package, entries) -> (the files' stamp, its modules)
 
 
-def _closure(package: str, root: Path, entry: Path) -> list[Path]:
-    wanted = {package}
-    for f in sorted(entry.rglob("*.py")):
-        wanted |= {m for m in _imports_of(f, "benchmarks._", False) if m.split(".")[0] == package}
+def _closure(package: str, root: Path, entries: tuple[str, ...], tops: set[str]) -> list[Path]:
     seen: dict[str, Path] = {}
-    todo = list(wanted)
+    todo = [package, *entries]
     while todo:
         mod = todo.pop()
-        f = _module_file(root, package, mod)
-        if f is None or mod in seen:
+        if mod in seen or mod.split(".")[0] not in tops:
+            continue
+        f = _module_file(mod)
+        if f is None:
             continue
         seen[mod] = f
         parts = mod.split(".")
         todo += [".".join(parts[:i]) for i in range(1, len(parts))]  # importing a.b.c imports a and a.b
-        todo += [m for m in _imports_of(f, mod, f.name == "__init__.py") if m.split(".")[0] == package]
-    return sorted(set(seen.values()))
+        todo += [m for m in _imports_of(f, mod, f.name == "__init__.py") if m.split(".")[0] in tops]
+    return sorted({f for m, f in seen.items() if m.split(".")[0] == package and f.is_relative_to(root.resolve())})
 
 
 def model_files(xml_file: str | os.PathLike | None = None) -> list[Path]:

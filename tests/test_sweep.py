@@ -87,6 +87,30 @@ def test_code_fingerprint_covers_the_modules_a_run_imports_and_no_other(tmp_path
     assert all(len(fp[k]["sha256"]) == 16 for k in ("esmc_agent", "robotino_env", "model", "libraries"))
     names = {p.name for p in sweep.simulated_modules("robotino_env")}
     assert {"__init__.py", "robotino_box.py", "wrappers.py", "drive.py"} <= names  # (wrappers: via benchmarks)
+    # benchmarks.real imports the REST client, the twin and the API2 binding; no sweep does
+    assert not names & {"twin.py", "rest.py", "real.py", "api2.py"}, names
+
+
+def test_code_fingerprint_follows_the_sweeps_not_every_benchmark(tmp_path, monkeypatch):
+    pkg, bench = tmp_path / "fakepkg2", tmp_path / "fakebench"
+    pkg.mkdir()
+    bench.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "core.py").write_text("X = 1\n")
+    (pkg / "twin.py").write_text("Z = 1\n")
+    (bench / "__init__.py").write_text("")
+    (bench / "sim.py").write_text("from . import helpers\n")
+    (bench / "helpers.py").write_text("def make():\n    from fakepkg2.core import X\n")  # a sweep, one hop away
+    (bench / "realrun.py").write_text("from fakepkg2 import twin\n")  # a real robot's runs: no sweep
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(sweep, "CODE_PACKAGES", ("fakepkg2",))
+    monkeypatch.setattr(sweep, "SIMULATION_ENTRIES", ("fakebench.sim",))
+    assert [p.name for p in sweep.simulated_modules("fakepkg2", ("fakebench.sim",))] == ["__init__.py", "core.py"]
+    before = sweep.code_fingerprint()["fakepkg2"]["sha256"]
+    (pkg / "twin.py").write_text("Z = 2\n")
+    assert sweep.code_fingerprint()["fakepkg2"]["sha256"] == before
+    (pkg / "core.py").write_text("X = 2\n")
+    assert sweep.code_fingerprint()["fakepkg2"]["sha256"] != before
 
 
 @dataclass(frozen=True)

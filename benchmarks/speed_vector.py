@@ -9,6 +9,10 @@
 - PPO (the zoo's hyperparameters, 8 envs) learning steps/s on ``SB3VecEnv`` over the vector env with
   2 threads against ``DummyVecEnv`` of single envs (what ``benchmarks.compare`` used), torch on one
   thread, in alternating rounds;
+- the machine's own ceiling for the 2-thread figure: N single envs stepped in one process against
+  the same N split over two processes at once (N/2 each, no Python threads, no shared GIL), both in
+  spawned processes started from a barrier; what two cores give this physics here, so the vector env's
+  2-thread ratio can be read against it (``ceiling`` in the JSON);
 - a single RobotinoBox-v1 against the code before issue 23 (``_Before``: b324a1e's ``_simulate`` and
   ``_epoch_observation``, the per-epoch post-processing the vector env now shares), in alternating rounds.
 """
@@ -34,6 +38,7 @@ class VectorSpeedArgs:
     ppo_rounds: int = 2
     single_epochs: int = 1000
     seed: int = 0
+    ceiling: bool = True
 
 
 def _before_env():
@@ -84,6 +89,49 @@ def _before_env():
             return obs
 
     return _Before()
+
+
+def _ceiling_child(n: int, epochs: int, seed: int, barrier, out) -> None:
+    """n single envs stepped in turn for ``epochs`` epochs after a barrier; puts the wall seconds."""
+    from robotino_env import RobotinoBoxEnv
+
+    envs = [RobotinoBoxEnv() for _ in range(n)]
+    for i, env in enumerate(envs):
+        env.reset(seed=seed + i)
+    actions = np.random.default_rng(seed).integers(4, size=(epochs + 5, n))
+    for a in actions[:5]:  # warm up
+        for env, ai in zip(envs, a):
+            env.step(int(ai))
+    barrier.wait()
+    t = time.perf_counter()
+    for a in actions[5:]:
+        for env, ai in zip(envs, a):
+            env.step(int(ai))
+    out.put(time.perf_counter() - t)
+
+
+def ceiling(n: int, epochs: int, rounds: int, seed: int = 0) -> dict:
+    """Robot-epochs/s of n single envs in one process, and of the same n split over two processes
+    running at once (n // 2 and n - n // 2), alternating in ``rounds``; medians and their ratio."""
+    import multiprocessing as mp
+
+    if n < 2:
+        raise ValueError(f"the ceiling needs at least 2 robots to split over two processes, got {n}")
+    ctx = mp.get_context("spawn")
+    walls: dict[str, list[float]] = {"one_process": [], "two_processes": []}
+    for _ in range(rounds):
+        for name, split in (("one_process", (n,)), ("two_processes", (n // 2, n - n // 2))):
+            barrier, out = ctx.Barrier(len(split)), ctx.Queue()
+            procs = [ctx.Process(target=_ceiling_child, args=(k, epochs, seed, barrier, out)) for k in split]
+            for p in procs:
+                p.start()
+            times = [out.get() for _ in procs]
+            for p in procs:
+                p.join()
+            walls[name].append(max(times))  # the pair is done when both are
+    med = {k: float(np.median(v)) for k, v in walls.items()}
+    return {"robots": n, "epochs": epochs, **{f"{k}_epochs_per_s": n * epochs / s for k, s in med.items()},
+            "two_over_one": med["one_process"] / med["two_processes"]}  # fmt: skip
 
 
 def _time(fn, *a, cpu: list | None = None) -> float:
@@ -151,9 +199,13 @@ def vector_speed(args: VectorSpeedArgs) -> dict:
         ppo = ppo_speed(args)
     print("measured", ppo, flush=True)
     single = single_ab(args)
+    top = max(args.robots)
+    ceil = ceiling(top, args.epochs, args.rounds, args.seed) if args.ceiling and top >= 2 else None
+    if ceil is not None:
+        print("measured", ceil, flush=True)
     return {"benchmark": "vector_speed", "config": vars(args), "cores_allowed": default_threads(),
             "load_average": list(_loadavg()), "results": rows, "ppo": ppo, "single_ab": single,
-            "versions": library_versions()}  # fmt: skip
+            "ceiling": ceil, "versions": library_versions()}  # fmt: skip
 
 
 def _loadavg() -> tuple[float, ...]:
@@ -232,6 +284,11 @@ def print_vector(result: dict) -> None:
     p = result["ppo"]
     print(f"PPO-zoo ({p['n_envs']} envs), learning steps/s: bridge on 2 threads {p['bridge_2_threads_steps_per_s']:.1f}, "
           f"DummyVecEnv {p['dummy_steps_per_s']:.1f}: x{p['bridge_over_dummy']:.2f}")
+    c = result.get("ceiling")
+    if c:
+        print(f"ceiling: {c['robots']} single envs in one process {c['one_process_epochs_per_s']:.1f} robot-epochs/s, "
+              f"split over two processes at once {c['two_processes_epochs_per_s']:.1f}: x{c['two_over_one']:.2f} "
+              f"(what 2 cores give this physics here; read the 2-thread ratio against it)")
     s = result["single_ab"]
     print(f"single RobotinoBox-v1: now {s['now_epochs_per_s']:.1f} epochs/s, before (b324a1e) "
           f"{s['before_epochs_per_s']:.1f}: x{s['now_over_before']:.3f}")

@@ -23,6 +23,9 @@ def test_vector_speed_reports_every_row(tmp_path, monkeypatch):
             assert r[key] > 0
     assert result["ppo"]["n_envs"] == 8 and result["ppo"]["bridge_over_dummy"] > 0
     assert result["single_ab"]["now_over_before"] > 0
+    c = result["ceiling"]  # the largest N (3) in one process against 1 + 2 in two at once
+    assert c["robots"] == 3 and c["one_process_epochs_per_s"] > 0 and c["two_processes_epochs_per_s"] > 0
+    assert c["two_over_one"] == pytest.approx(c["two_processes_epochs_per_s"] / c["one_process_epochs_per_s"], rel=1e-12)
     print_vector(result)
     with pytest.raises(SystemExit):
         speed.main(["vector", "--robots", "0"])

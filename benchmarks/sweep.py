@@ -565,12 +565,36 @@ class _RayProgress:
         return dict(self.state)
 
 
-def init_local_ray(cpus: int, **kw: Any) -> None:
+#: how often :func:`init_local_ray` tries to start Ray (the first try and the retries)
+RAY_START_TRIES = 3
+
+
+def init_local_ray(cpus: int, tries: int = RAY_START_TRIES, **kw: Any) -> None:
     """Start a Ray of our own with ``cpus`` CPUs, even where ``RAY_ADDRESS`` is set or a cluster runs on
-    this machine (``ray.init()`` without ``address="local"`` would join it, and then refuses ``num_cpus``)."""
+    this machine (``ray.init()`` without ``address="local"`` would join it, and then refuses ``num_cpus``).
+
+    On a loaded machine Ray's start can fail: its raylet gives the dashboard agent a fixed 15 s to
+    write its port files and exits when that passes (ray-project/ray#65983; seen here at load average
+    5-6 on 2 cores, for ``ray start --head`` and for ``ray.init`` alike). Such a start, "timed out during
+    startup", is tried again, ``tries`` times in all; then a RuntimeError says so and names the
+    process-pool backend, which needs no Ray."""
     import ray
 
-    ray.init(address="local", num_cpus=cpus, **kw)
+    for attempt in range(1, tries + 1):
+        try:
+            ray.init(address="local", num_cpus=cpus, **kw)
+            return
+        except Exception as err:  # Ray raises a bare Exception here
+            if "timed out during startup" not in str(err):
+                raise
+            ray.shutdown()
+            if attempt == tries:
+                raise RuntimeError(
+                    f"Ray did not start in {tries} tries ({err}); on a loaded machine its raylet can give up "
+                    "waiting for its dashboard agent (ray-project/ray#65983): try again when the machine is "
+                    "less busy, or use --backend process"
+                ) from err
+            print(f"Ray did not start (try {attempt} of {tries}: {err}); trying again", flush=True)
 
 
 def _ray_task(run: Run, inputs: dict[str, bytes], progress=None) -> dict[str, bytes]:

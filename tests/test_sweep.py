@@ -279,6 +279,39 @@ def test_ctrl_c_stops_a_process_pool_sweep_and_it_resumes(tmp_path, signals):
     assert [r.n for r in todo] == [1, 2, 3, 4, 5]  # resume: run 0 is kept, everything else reruns
 
 
+def test_init_local_ray_tries_again_when_the_start_times_out(monkeypatch, capsys):
+    """Ray's start that times out under load (ray-project/ray#65983) is tried again; another error is not."""
+    import types
+
+    calls = []
+
+    def flaky(fail_times, message):
+        def init(**kw):
+            calls.append(kw)
+            if len([c for c in calls if c != "shutdown"]) <= fail_times:
+                raise Exception(message)
+        return init
+
+    fake = types.SimpleNamespace(shutdown=lambda: calls.append("shutdown"))
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    timeout = "The current node timed out during startup. This could happen because ..."
+    fake.init = flaky(2, timeout)
+    sweep.init_local_ray(2, include_dashboard=False)
+    assert calls == [{"address": "local", "num_cpus": 2, "include_dashboard": False}, "shutdown"] * 2 + [
+        {"address": "local", "num_cpus": 2, "include_dashboard": False}]
+    assert "try 2 of 3" in capsys.readouterr().out
+    calls.clear()
+    fake.init = flaky(3, timeout)
+    with pytest.raises(RuntimeError, match="did not start in 3 tries.*--backend process"):
+        sweep.init_local_ray(2)
+    assert len([c for c in calls if c != "shutdown"]) == 3
+    calls.clear()
+    fake.init = flaky(1, "num_cpus must not be provided")  # not a start that timed out: raised at once
+    with pytest.raises(Exception, match="num_cpus must not"):
+        sweep.init_local_ray(2)
+    assert len(calls) == 1
+
+
 ray = pytest.importorskip("ray", reason="the Ray backend needs the cluster extra")
 
 
@@ -309,7 +342,8 @@ def test_ray_sweep_equals_the_process_pool(local_ray, tmp_path):
     argv = ["--agents", "random", "ppo", "--hp-sets", "default", "--inputs", "plain", "--steps", "48",
             "--bin", "16", "--window", "16", "--checkpoints", "16", "--seeds", "1", "--eval-episodes", "1",
             "--eval-steps", "8", "--bootstrap-reps", "100", "--no-progress"]
-    pool = compare.main(argv + ["--out", str(tmp_path / "pool"), "--jobs", "2"])
+    # the pool side inline (--jobs 1): test_compare's test_parallel_jobs_match_inline_... shows the pool equals it
+    pool = compare.main(argv + ["--out", str(tmp_path / "pool"), "--jobs", "1"])
     rayed = compare.main(argv + ["--out", str(tmp_path / "ray"), "--jobs", "2", "--backend", "ray"])
     files = sorted(p.name for p in (tmp_path / "pool" / "runs").iterdir())
     assert files == sorted(p.name for p in (tmp_path / "ray" / "runs").iterdir())

@@ -38,7 +38,12 @@ class RobotinoRealEnv(gym.Env):
     stops 200 ms after the last one); the sensors are read at 10 Hz and reduced as in the
     simulation (``robot.epoch_observation``, ``robot.utility_terms``). Against a twin started with
     ``--clock lockstep`` the env advances the twin's clock itself, one 10 Hz sample at a time, and
-    re-posts the set-point before each: the run is then reproducible.
+    re-posts the set-point (``POST /data/omnidrive``) before each: the run is then reproducible.
+    With ``lockstep_reads="advance"`` (the default) each sample's readings come in the answer of
+    its ``POST /sim/advance`` (the bodies of the same ``/data/`` routes, made by the twin right after
+    the sample, parsed by the same code as a GET's): 2 round trips per sample instead of 5;
+    ``lockstep_reads="data"`` reads each through its own ``GET /data/...`` as on the robot. The
+    sample of ``reset`` is always read through the ``GET``s.
 
     ## Observation Space
     ``RobotinoBox-v1``'s 16 channels, or 13 with ``currents=None``:
@@ -79,7 +84,8 @@ class RobotinoRealEnv(gym.Env):
       ``api2_library`` (path of ``librec_robotino_api2_c``; None: the usual names);
       ``speed=0.15`` m/s, ``max_speed=0.3`` m/s; ``ir_unit="m"``; ``accel_calibration`` (None:
       ``rest.DEFAULT_ACCEL_CALIBRATION``); ``utility_accel_unit="g"``; ``reset_twin=True``;
-      ``timeout=1.0`` s per request; ``retry_s=3.0``; ``hold_s=1.0``; ``sid="robotino_env"``.
+      ``timeout=1.0`` s per request; ``retry_s=3.0``; ``hold_s=1.0``; ``sid="robotino_env"``;
+      ``lockstep_reads="advance"`` ("advance" or "data"; a lockstep twin only, see above).
 
     Registered as ``RobotinoReal-v1`` with ``nondeterministic=True`` and ``max_episode_steps=9600``.
     """
@@ -103,6 +109,7 @@ class RobotinoRealEnv(gym.Env):
         retry_s: float = 3.0,
         hold_s: float = 1.0,
         sid: str = "robotino_env",
+        lockstep_reads: str = "advance",
     ) -> None:
         if not isinstance(host, str) or not host:
             raise TypeError(f"host must be the robot's address as a string, got {host!r}")
@@ -118,11 +125,16 @@ class RobotinoRealEnv(gym.Env):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if ir_unit not in ("m", "V"):
             raise ValueError(f'ir_unit must be "m" or "V", got {ir_unit!r}')
+        if lockstep_reads not in ("advance", "data"):
+            raise ValueError(f'lockstep_reads must be "advance" or "data", got {lockstep_reads!r}')
         if utility_accel_unit not in ("g", "m/s^2"):
             raise ValueError(f'utility_accel_unit must be "g" or "m/s^2", got {utility_accel_unit!r}')
         self.host, self.port, self.time_scale = host, port, float(time_scale)
         self.currents, self.speed, self.max_speed = currents, float(speed), float(max_speed)
-        self.ir_unit, self.reset_twin = ir_unit, bool(reset_twin)
+        self.ir_unit, self.reset_twin, self.lockstep_reads = ir_unit, bool(reset_twin), lockstep_reads
+        self._read_paths = ("/data/bumper", "/data/distancesensorarray", "/data/analoginputarray") + (
+            ("/sim/currents",) if currents == "sim" else ()
+        )
         self.calibration = accel_calibration or rest.DEFAULT_ACCEL_CALIBRATION
         self._accel_unit = robot.G0 if utility_accel_unit == "g" else 1.0
         self.timeout, self.retry_s, self.hold_s, self.sid = float(timeout), float(retry_s), float(hold_s), sid
@@ -197,10 +209,16 @@ class RobotinoRealEnv(gym.Env):
 
     # ------------------------------------------------------------------ sensors
     def _read_sample(self) -> np.ndarray:
+        """One sample through the robot's endpoints: a GET each (and the twin's ``/sim/currents``)."""
+        return self._sample_from({p: self._request("GET", p) for p in self._read_paths})
+
+    def _sample_from(self, bodies: dict[str, Any]) -> np.ndarray:
+        """The sample (16,) from the bodies of ``self._read_paths``, however they came (a GET each, or
+        a lockstep twin's ``/sim/advance`` readings): one parser, one set of checks."""
         row = np.empty(len(robot.CHANNEL_NAMES))
-        bumper = self._request("GET", "/data/bumper")
-        dist = self._request("GET", "/data/distancesensorarray")
-        analog = self._request("GET", "/data/analoginputarray")
+        bumper = bodies["/data/bumper"]
+        dist = bodies["/data/distancesensorarray"]
+        analog = bodies["/data/analoginputarray"]
         if not isinstance(bumper, dict) or not isinstance(bumper.get("value"), bool):
             raise rest.RestError(f'/data/bumper must be {{"value": true|false}}, got {bumper!r}')
         if not isinstance(dist, list) or len(dist) != rest.N_DISTANCE_SENSORS:
@@ -209,7 +227,9 @@ class RobotinoRealEnv(gym.Env):
             raise rest.RestError(f"/data/analoginputarray must be {rest.N_ANALOG_INPUTS} numbers, got {analog!r}")
         row[0] = 1.0 if bumper["value"] else 0.0
         if self.currents == "sim":
-            cur = self._request("GET", "/sim/currents")
+            cur = bodies["/sim/currents"]
+            if not isinstance(cur, list) or len(cur) != 3 or not all(_is_number(c) for c in cur):
+                raise rest.RestError(f"/sim/currents must be 3 numbers, got {cur!r}")
             row[1:4] = np.asarray(cur, dtype=np.float64)
         elif self.currents == "api2":
             row[1:4] = self._api2.currents()
@@ -234,9 +254,17 @@ class RobotinoRealEnv(gym.Env):
         s[0] = s[-1]
         if self.lockstep:
             for i in range(robot.SAMPLES_PER_EPOCH):
-                self._post(velocity)  # the keep-alive, in the twin's own time
-                self._request("POST", "/sim/advance", {"samples": 1})
-                s[i + 1] = self._read_sample()
+                self._post(velocity)  # the keep-alive, in the twin's own time, through the robot's endpoint
+                if self.lockstep_reads == "advance":  # the sample's bodies in /sim/advance's answer
+                    got = self._request("POST", "/sim/advance", {"samples": 1, "read": list(self._read_paths)})
+                    readings = got.get("readings") if isinstance(got, dict) else None
+                    if not isinstance(readings, list) or len(readings) != 1 or not isinstance(readings[0], dict) \
+                            or set(readings[0]) != set(self._read_paths):  # fmt: skip
+                        raise rest.RestError(f"/sim/advance must answer one sample's {self._read_paths}, got {got!r}")
+                    s[i + 1] = self._sample_from(readings[0])
+                else:
+                    self._request("POST", "/sim/advance", {"samples": 1})
+                    s[i + 1] = self._read_sample()
             return
         epoch = robot.SAMPLES_PER_EPOCH * self.sample_period
         self._keepalive.hold(velocity, time.monotonic() + epoch + self.hold_s / self.time_scale)
@@ -334,6 +362,10 @@ class RobotinoRealEnv(gym.Env):
             self.close()
         except Exception:  # noqa: BLE001
             pass
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _close_at_exit(ref: "weakref.ref[RobotinoRealEnv]") -> None:

@@ -8,6 +8,11 @@ controls under ``/sim/``:
 
 - ``POST /sim/reset`` ``{"seed": int|null, "pose": [x, y, yaw]|null}``: RobotinoBox's reset.
 - ``POST /sim/advance`` ``{"samples": n}``: advance n 10 Hz samples (lockstep clock only; 409 else).
+  With ``"read": [paths]`` (among ``/data/bumper``, ``/data/distancesensorarray``,
+  ``/data/analoginputarray``, ``/data/odometry``, ``/sim/currents``) it also answers
+  ``"readings"``: for each sample, ``{path: the body GET path serves}``, made by the same route
+  handlers right after that sample (RobotinoReal-v1 reads a lockstep twin so: one round trip
+  instead of four per sample).
 - ``GET /sim/currents``: the latest sample's motor currents M1-M3 in A (the REST API has none).
 - ``GET /sim/state``: simulated time, pose, wheel set-points, watchdog stops, clock.
 - ``GET /sim/log``: the last 1,000 omnidrive commands and watchdog stops (simulated and wall time).
@@ -208,13 +213,21 @@ class TwinSimulation:
         self.odometry[3:6] = v[-1]
         self.seq += 1
 
-    def advance(self, samples: int) -> None:
-        """Lockstep: advance ``samples`` 10 Hz samples."""
+    def advance(self, samples: int, read: Any = None) -> list[Any]:
+        """Lockstep: advance ``samples`` 10 Hz samples.
+
+        :param read: None, or a function called under the lock after each sample (the readings of
+            that sample: ``/sim/advance``'s ``read``); its results are returned, one per sample.
+        """
         with self.lock:
             if self.clock != "lockstep":
                 raise RuntimeError("the twin runs on the wall clock; /sim/advance is for --clock lockstep")
+            out = []
             for _ in range(samples):
                 self._advance_one()
+                if read is not None:
+                    out.append(read())
+            return out
 
     def _run_wall_clock(self) -> None:
         period = self.nsub * self.dt / self.time_scale
@@ -412,11 +425,20 @@ def _reset(sim: TwinSimulation, body: bytes, sid: str) -> tuple[int, Any]:
 def _advance(sim: TwinSimulation, body: bytes, sid: str) -> tuple[int, Any]:
     data = _parse_json(body)
     n = data.get("samples") if isinstance(data, dict) else None
-    if not isinstance(data, dict) or set(data) != {"samples"} or isinstance(n, bool) or not isinstance(n, int) \
-            or not 1 <= n <= 36000:  # fmt: skip
-        raise BadRequest(f'/sim/advance takes {{"samples": n}} with n in 1..36000, got {data!r}')
-    sim.advance(n)
-    return 200, {"time": sim.sim_time, "samples": sim.samples_done}
+    if not isinstance(data, dict) or not {"samples"} <= set(data) <= {"samples", "read"} or isinstance(n, bool) \
+            or not isinstance(n, int) or not 1 <= n <= 36000:  # fmt: skip
+        raise BadRequest(f'/sim/advance takes {{"samples": n, "read": [paths]}} with n in 1..36000, got {data!r}')
+    paths = data.get("read")
+    if "read" not in data:
+        sim.advance(n)
+        return 200, {"time": sim.sim_time, "samples": sim.samples_done}
+    if not isinstance(paths, list) or not paths or len(set(map(repr, paths))) != len(paths) \
+            or not all(isinstance(p, str) and p in SAMPLE_READINGS for p in paths):  # fmt: skip
+        raise BadRequest(f"/sim/advance's read takes distinct paths among {list(SAMPLE_READINGS)}, got {paths!r}")
+    # each reading is what GET on its path serves: the same route, called under the lock after each sample
+    handlers = [(p, _ROUTES[p]["GET"]) for p in paths]
+    readings = sim.advance(n, read=lambda: {p: h(sim, b"", sid)[1] for p, h in handlers})
+    return 200, {"time": sim.sim_time, "samples": sim.samples_done, "readings": readings}
 
 
 def _reading(key: str):
@@ -447,6 +469,11 @@ _ROUTES: dict[str, dict[str, Any]] = {
     "/sim/state": {"GET": lambda sim, body, sid: (200, sim.state())},
     "/sim/log": {"GET": lambda sim, body, sid: (200, list(sim.log))},
 }
+
+
+#: The paths whose bodies ``POST /sim/advance`` can answer with, for each sample it simulates.
+SAMPLE_READINGS = ("/data/bumper", "/data/distancesensorarray", "/data/analoginputarray", "/data/odometry",
+                   "/sim/currents")  # fmt: skip
 
 
 class TwinServer(ThreadingHTTPServer):

@@ -44,17 +44,23 @@ def _transported(sample: np.ndarray) -> np.ndarray:
     return np.clip(out, robot.OBS_LOW, robot.OBS_HIGH)
 
 
-def test_same_as_robotinobox_through_the_lockstep_twin(lockstep):
-    """Same seed and actions: RobotinoReal-v1 (currents="sim") reads what RobotinoBox-v1 simulates.
+@pytest.mark.parametrize("reads", ["advance", "data"])
+def test_same_as_robotinobox_through_the_lockstep_twin(lockstep, reads):
+    """Same seed and actions: RobotinoReal-v1 (currents="sim") reads what RobotinoBox-v1 simulates,
+    with the readings in /sim/advance's answers (the default) and through a GET /data/... each.
 
     Stated tolerance. While the action changes every epoch: bumper and M1-M3 bit for bit, accel within
     1e-12 m/s^2 (the analog calibration's round trip), IR equal to RobotinoBox's samples passed
     through API2's table (volts outside 0.30-2.55 V clamp to its ends: the REST API's metres) within
     1e-12 V. After a repeated action the simulations can differ by a few ulps (the twin cannot see
     RobotinoBox's epoch boundaries, where its ramp re-bases): then 1e-9 on the samples. Rewards within
-    1e-12; the float32 observations of bumper and currents equal throughout.
+    1e-12; the float32 observations of bumper and currents equal throughout. Round trips per epoch:
+    5 x (omnidrive, advance) with the readings in the advance's answer, 5 x 6 through /data/.
     """
-    real = _real(lockstep)
+    real = _real(lockstep, lockstep_reads=reads)
+    calls = []
+    request = real._conn.request
+    real._conn.request = lambda method, path, body=None: calls.append(path) or request(method, path, body)
     box = gym.make("RobotinoBox-v1").unwrapped
     o_real, info = real.reset(seed=7)
     o_box, _ = box.reset(seed=7)
@@ -62,9 +68,11 @@ def test_same_as_robotinobox_through_the_lockstep_twin(lockstep):
     np.testing.assert_array_equal(o_real[:4], o_box[:4])
     actions = [0, 2, 1, 3, 0, 1] + [int(a) for a in np.random.default_rng(3).integers(4, size=34)]
     for e, a in enumerate(actions):
+        calls.clear()
         o_real, r_real, term, trunc, info = real.step(a)
         o_box, r_box, *_ = box.step(a)
         assert not term and not trunc
+        assert len(calls) == (10 if reads == "advance" else 30) and calls.count("/data/omnidrive") == 5
         tol = 1e-12 if e < 6 else 1e-9
         if e < 6:
             np.testing.assert_array_equal(real._samples[:, :4], box._samples[:, :4])
@@ -230,17 +238,17 @@ def test_wall_clock_twin_keepalive_holds_the_watchdog_and_epochs_take_0_5_s():
 def test_exception_and_keyboardinterrupt_in_step_stop_the_robot(lockstep):
     env = _real(lockstep)
     env.reset(seed=0)
-    original = env._read_sample
+    original = env._sample_from
     for exc in (RuntimeError("sensor failure"), KeyboardInterrupt()):
         calls = {"n": 0}
 
-        def failing(exc=exc):
+        def failing(bodies, exc=exc):
             calls["n"] += 1
             if calls["n"] == 3:
                 raise exc
-            return original()
+            return original(bodies)
 
-        env._read_sample = failing
+        env._sample_from = failing
         with pytest.raises(type(exc)):
             env.step(0)
         assert lockstep.sim.log[-1]["v"] == [0.0, 0.0, 0.0]

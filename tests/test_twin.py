@@ -210,3 +210,24 @@ def test_accel_calibration_by_hand():
     with pytest.raises(ValueError):
         rest.AccelCalibration(inputs=(0, 0, 1))
     assert not math.isnan(rest.DEFAULT_ACCEL_CALIBRATION.to_volts(np.zeros(3))[0])
+
+
+def test_advance_answers_each_samples_readings_as_the_get_routes_serve_them(twin):
+    """``/sim/advance`` with ``read``: per sample, the bodies GET would serve right after it; a bad
+    ``read`` is a 400 that advances nothing."""
+    port = twin.port
+    paths = ["/data/bumper", "/data/distancesensorarray", "/data/analoginputarray", "/data/odometry", "/sim/currents"]
+    for bad in ([], ["/data/bumper", "/data/bumper"], ["/data/omnidrive"], ["/data/powermanagement"], "/data/bumper",
+                [1], [["/data/bumper"]], None):  # fmt: skip
+        status, payload = _raw(port, "POST", "/sim/advance", json.dumps({"samples": 1, "read": bad}).encode())
+        assert status == 400 and "error" in payload, bad
+    assert _raw(port, "GET", "/sim/state")[1]["samples"] == 1  # nothing advanced
+    _raw(port, "POST", "/data/omnidrive", b"[0.15,0,0]")
+    status, got = _raw(port, "POST", "/sim/advance", json.dumps({"samples": 3, "read": paths}).encode())
+    assert status == 200 and got["samples"] == 4 and len(got["readings"]) == 3
+    assert [r["/data/odometry"][6] for r in got["readings"]] == [1, 2, 3]  # one reading per sample, in order
+    assert got["readings"][0] != got["readings"][2]
+    assert got["readings"][-1] == {p: _raw(port, "GET", p)[1] for p in paths}  # the same bodies, to the bit
+    status, got = _raw(port, "POST", "/sim/advance", b'{"samples": 1, "read": ["/sim/currents"]}')
+    assert status == 200 and list(got["readings"][0]) == ["/sim/currents"]
+    assert _raw(port, "POST", "/sim/advance", b'{"samples": 1}')[1] == {"time": pytest.approx(0.6), "samples": 6}

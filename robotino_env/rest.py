@@ -28,7 +28,6 @@ the twin, from its ``/sim/currents``.
 
 from __future__ import annotations
 
-import http.client
 import json
 import math
 import socket
@@ -97,42 +96,121 @@ class RestError(RuntimeError):
 
 
 class Connection:
-    """One persistent HTTP/1.1 connection (standard library), re-opened after a failure.
+    """One persistent HTTP/1.1 connection on a plain socket, re-opened after a failure.
 
-    Not thread-safe: each thread makes its own. ``request`` raises ``OSError`` (or a subclass)
-    when the server cannot be reached, ``RestError`` when it answers with an error.
+    Not thread-safe: each thread makes its own. ``request`` raises ``ConnectionError`` when the
+    server cannot be reached or the connection breaks, ``RestError`` when it answers with an error.
+
+    Why not ``http.client``: it parses every answer's headers through ``email.parser`` and sends a
+    request's headers and body in two writes, about 0.4 ms of CPU per request here (profiled), a
+    fifth of a lockstep epoch's budget. This client writes a request in one ``sendall`` and reads
+    the status line and headers by hand. It reads what an HTTP/1.1 server may send: a
+    ``Content-Length`` body, a ``Transfer-Encoding: chunked`` body, a body up to the connection's
+    close, interim 1xx answers, and ``Connection: close`` (it reconnects on the next request).
     """
 
     def __init__(self, host: str, port: int, timeout: float, sid: str) -> None:
         self.host, self.port, self.timeout, self.sid = host, port, timeout, sid
-        self._conn: http.client.HTTPConnection | None = None
+        self._sock: socket.socket | None = None
+        self._rfile: Any = None
+        self._host_header = f"{host}:{port}" if ":" not in host else f"[{host}]:{port}"
 
     def close(self) -> None:
-        if self._conn is not None:
-            self._conn.close()
-            self._conn = None
+        if self._sock is not None:
+            try:
+                self._rfile.close()
+                self._sock.close()
+            except OSError:
+                pass
+            self._sock = self._rfile = None
 
     def request(self, method: str, path: str, body: Any = None) -> Any:
-        data = None if body is None else json.dumps(body, allow_nan=False).encode()
-        if self._conn is None:
-            self._conn = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
-            self._conn.connect()
-            self._conn.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        data = b"" if body is None else json.dumps(body, allow_nan=False).encode()
         sep = "&" if "?" in path else "?"
         url = f"{path}{sep}sid={self.sid}" if path.startswith(DATA_PREFIX) else path
-        headers = {"Content-Type": "application/json"} if data is not None else {}
+        head = f"{method} {url} HTTP/1.1\r\nHost: {self._host_header}\r\nAccept-Encoding: identity\r\n"
+        if body is not None:
+            head += f"Content-Type: application/json\r\nContent-Length: {len(data)}\r\n"
         try:
-            self._conn.request(method, url, body=data, headers=headers)
-            resp = self._conn.getresponse()
-            raw = resp.read()
-        except (OSError, http.client.HTTPException, socket.timeout) as exc:
+            if self._sock is None:
+                sock = socket.create_connection((self.host, self.port), timeout=self.timeout)
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                self._sock, self._rfile = sock, sock.makefile("rb")
+            self._sock.sendall(head.encode("latin-1") + b"\r\n" + data)
+            status, raw, close = self._response(method)
+        except (OSError, ValueError) as exc:  # ValueError: _BadResponse, or a length that is no number
             self.close()
             raise ConnectionError(f"{method} http://{self.host}:{self.port}{path}: {exc!r}") from exc
-        if resp.status != 200:
-            raise RestError(f"{method} {path} answered {resp.status}: {raw[:300].decode(errors='replace')}")
+        if close:
+            self.close()
+        if status != 200:
+            raise RestError(f"{method} {path} answered {status}: {raw[:300].decode(errors='replace')}")
         if not raw.strip():
             return None
         try:
             return json.loads(raw)
         except ValueError as exc:
             raise RestError(f"{method} {path}: the body is not JSON: {raw[:100]!r}") from exc
+
+    def _line(self) -> bytes:
+        line = self._rfile.readline(_MAX_LINE + 1)
+        if not line:
+            raise _BadResponse("the server closed the connection")
+        if len(line) > _MAX_LINE or not line.endswith(b"\n"):
+            raise _BadResponse(f"a line too long or cut: {line[:80]!r}")
+        return line
+
+    def _response(self, method: str) -> tuple[int, bytes, bool]:
+        """(status, body, whether the server closes the connection after it)."""
+        while True:
+            parts = self._line().split(None, 2)
+            if len(parts) < 2 or not parts[0].startswith(b"HTTP/1.") or not parts[1].isdigit():
+                raise _BadResponse(f"not an HTTP/1.x status line: {b' '.join(parts)[:80]!r}")
+            version, status = parts[0], int(parts[1])
+            headers: dict[str, str] = {}
+            for _ in range(_MAX_HEADERS + 1):
+                h = self._line()
+                if h in (b"\r\n", b"\n"):
+                    break
+                name, sep, value = h.decode("latin-1").partition(":")
+                if not sep:
+                    raise _BadResponse(f"bad header line {h[:80]!r}")
+                headers[name.strip().lower()] = value.strip()
+            else:
+                raise _BadResponse(f"more than {_MAX_HEADERS} headers")
+            if not 100 <= status < 200:
+                break  # 1xx: an interim answer (100 Continue); the real one follows
+        conn = headers.get("connection", "").lower()
+        close = conn == "close" if version == b"HTTP/1.1" else conn != "keep-alive"
+        if method == "HEAD" or status in (204, 304):
+            return status, b"", close
+        if "chunked" in headers.get("transfer-encoding", "").lower():
+            chunks = []
+            while True:
+                size = int(self._line().split(b";", 1)[0].strip() or b"x", 16)
+                if size == 0:
+                    while self._line() not in (b"\r\n", b"\n"):  # trailers
+                        pass
+                    return status, b"".join(chunks), close
+                chunks.append(self._exact(size))
+                self._line()  # the CRLF after the chunk
+        if "content-length" in headers:
+            n = int(headers["content-length"])
+            if n < 0:
+                raise _BadResponse(f"Content-Length {n}")
+            return status, self._exact(n), close
+        return status, self._rfile.read(), True  # the body ends with the connection
+
+    def _exact(self, n: int) -> bytes:
+        data = self._rfile.read(n)
+        if len(data) != n:
+            raise _BadResponse(f"the body was cut after {len(data)} of {n} bytes")
+        return data
+
+
+class _BadResponse(ValueError):
+    """An answer that is not HTTP/1.x as this client reads it (the connection is then dropped)."""
+
+
+_MAX_LINE = 65536
+_MAX_HEADERS = 100

@@ -38,15 +38,19 @@ every physics step (API2's forward kinematics); power management with a constant
 
 **Server.** The standard library's ``ThreadingHTTPServer`` (HTTP/1.1, keep-alive): one thread per
 client, no dependency to install, and enough for one robot's traffic (``benchmarks.real``
-measures it); a framework would add a dependency for no feature the twin needs. A malformed
-request (bad JSON, NaN or infinity, wrong length or types) gets a 400 with ``{"error": ...}`` and
-changes nothing; an unknown path 404, a wrong method 405.
+measures it); a framework would add a dependency for no feature the twin needs. The request line
+and headers are parsed by the twin's handler, not by ``BaseHTTPRequestHandler.parse_request``
+(whose ``email.parser`` was half of a request's time), and each answer leaves in one write. A
+malformed request (bad JSON, NaN or infinity, wrong length or types) gets a 400 with
+``{"error": ...}`` and changes nothing; an unknown path 404, a wrong method 405; a request line or
+headers the twin cannot parse a JSON 400 (414, 431, 505) and the connection closed.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import email.utils
 import json
 import math
 import socket
@@ -316,15 +320,32 @@ def parse_omnidrive(body: bytes) -> tuple[float, float, float]:
     return vx, vy, om
 
 
+_REASONS = {200: "OK", 400: "Bad Request", 404: "Not Found", 405: "Method Not Allowed", 409: "Conflict",
+            414: "URI Too Long", 431: "Request Header Fields Too Large", 500: "Internal Server Error",
+            505: "HTTP Version Not Supported"}  # fmt: skip
+_MAX_LINE = 8192  # bytes of a request line or a header line
+_MAX_HEADERS = 100
+
+
 class _Handler(BaseHTTPRequestHandler):
+    """HTTP/1.1 with keep-alive, parsed here rather than by ``BaseHTTPRequestHandler.parse_request``.
+
+    The base class parses headers through ``email.parser`` and writes the status line, each header
+    and the body separately: about half of a request's time on the twin (profiled). Here the request
+    line and the headers are split by hand (names case-insensitive; ``Content-Length``,
+    ``Connection``, ``Expect: 100-continue`` are the ones read), and an answer leaves in one write.
+    Every error answer is JSON, as the API's; a request whose body cannot be delimited (a bad or
+    missing ``Content-Length``, ``Transfer-Encoding``) is answered and its connection closed.
+    """
+
     protocol_version = "HTTP/1.1"
     server: "TwinServer"
 
     def setup(self) -> None:
         super().setup()
-        # headers and body leave in separate writes: without this, Nagle's algorithm and the client's
-        # delayed ACK hold each answer back for 40 ms
+        # no delay for small answers (Nagle's algorithm against the client's delayed ACK costs 40 ms)
         self.connection.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.req_headers: dict[str, str] = {}
         with self.server.clients_lock:
             self.server.clients.add(self.connection)
 
@@ -337,24 +358,82 @@ class _Handler(BaseHTTPRequestHandler):
         if self.server.verbose:
             super().log_message(format, *args)
 
-    def _send(self, status: int, payload: Any) -> None:
-        body = json.dumps(payload).encode()
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(body)))
-        self.end_headers()
-        self.wfile.write(body)
+    # ------------------------------------------------------------------ the HTTP layer
+    def handle_one_request(self) -> None:
+        self.close_connection = True
+        try:
+            line = self.rfile.readline(_MAX_LINE + 1)
+        except OSError:
+            return
+        if not line:
+            return
+        self.requestline = line.decode("latin-1").rstrip("\r\n")
+        self.command, self.request_version = "", "HTTP/1.1"
+        if len(line) > _MAX_LINE:
+            self._send(414, {"error": f"the request line is longer than {_MAX_LINE} bytes"})
+            return
+        parts = self.requestline.split()
+        if len(parts) != 3 or not parts[2].startswith("HTTP/"):
+            self._send(400, {"error": f"bad request line {self.requestline[:200]!r}"})
+            return
+        method, self.path, version = parts
+        self.command = method
+        if version not in ("HTTP/1.1", "HTTP/1.0"):
+            self._send(505, {"error": f"the twin speaks HTTP/1.1 and 1.0, not {version[:20]!r}"})
+            return
+        self.request_version = version
+        headers: dict[str, str] = {}
+        for _ in range(_MAX_HEADERS + 1):
+            h = self.rfile.readline(_MAX_LINE + 1)
+            if h in (b"\r\n", b"\n", b""):
+                break
+            name, sep, value = h.decode("latin-1").partition(":")
+            if len(h) > _MAX_LINE or not sep or not name.strip():
+                self._send(431 if len(h) > _MAX_LINE else 400, {"error": f"bad header line {h[:100]!r}"})
+                return
+            headers[name.strip().lower()] = value.strip()
+        else:
+            self._send(431, {"error": f"more than {_MAX_HEADERS} headers"})
+            return
+        self.req_headers = headers
+        conn = headers.get("connection", "").lower()
+        self.close_connection = conn == "close" if version == "HTTP/1.1" else conn != "keep-alive"
+        if "transfer-encoding" in headers:
+            self.close_connection = True
+            self._send(400, {"error": "the twin takes bodies with a Content-Length, not a Transfer-Encoding"})
+            return
+        if headers.get("expect", "").lower() == "100-continue" and version == "HTTP/1.1":
+            self.wfile.write(b"HTTP/1.1 100 Continue\r\n\r\n")
+        self._dispatch(method)
 
-    def _body(self) -> bytes:
-        length = self.headers.get("Content-Length")
+    def _send(self, status: int, payload: Any) -> None:
+        """The answer, status line, headers and JSON body, in one write."""
+        body = json.dumps(payload).encode()
+        keep = "Connection: close\r\n" if self.close_connection else (
+            "Connection: keep-alive\r\n" if self.request_version == "HTTP/1.0" else "")  # fmt: skip
+        head = (f"HTTP/1.1 {status} {_REASONS.get(status, '')}\r\nServer: robotino-twin\r\nDate: {_http_date()}\r\n"
+                f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n{keep}\r\n")  # fmt: skip
+        self.wfile.write(head.encode("latin-1") + body)
+        if self.server.verbose:
+            self.log_request(status, len(body))
+
+    def _content_length(self) -> int | None:
+        length = self.req_headers.get("content-length")
         if length is None:
-            raise BadRequest("the request has no body (Content-Length missing)")
+            return None
         try:
             n = int(length)
         except ValueError:
-            raise BadRequest(f"bad Content-Length {length!r}") from None
+            n = -1
         if not 0 <= n <= _MAX_BODY:
-            raise BadRequest(f"the body must be at most {_MAX_BODY} bytes")
+            self.close_connection = True  # the body cannot be delimited: this connection ends here
+            raise BadRequest(f"bad Content-Length {length[:30]!r} (a body has 0..{_MAX_BODY} bytes)")
+        return n
+
+    def _body(self) -> bytes:
+        n = self._content_length()
+        if n is None:
+            raise BadRequest("the request has no body (Content-Length missing)")
         return self.rfile.read(n)
 
     def _dispatch(self, method: str) -> None:
@@ -364,16 +443,14 @@ class _Handler(BaseHTTPRequestHandler):
         sim: TwinSimulation = self.server.sim
         routes = _ROUTES.get(path)
         try:
-            if routes is None:
-                # a body left unread would be taken for the next request on this connection
-                if self.headers.get("Content-Length"):
-                    self.rfile.read(min(int(self.headers["Content-Length"]), _MAX_BODY))
-                self._send(404, {"error": f"unknown path {url.path!r}"})
-                return
-            if method not in routes:
-                if self.headers.get("Content-Length"):
-                    self.rfile.read(min(int(self.headers["Content-Length"]), _MAX_BODY))
-                self._send(405, {"error": f"{url.path} takes {sorted(routes)}, not {method}"})
+            if routes is None or method not in routes:
+                n = self._content_length()  # a body left unread would be taken for the next request
+                if n:
+                    self.rfile.read(n)
+                if routes is None:
+                    self._send(404, {"error": f"unknown path {url.path!r}"})
+                else:
+                    self._send(405, {"error": f"{url.path} takes {sorted(routes)}, not {method}"})
                 return
             body = self._body() if method in ("POST", "PUT") else b""
             status, payload = routes[method](sim, body, sid)
@@ -388,14 +465,17 @@ class _Handler(BaseHTTPRequestHandler):
             return
         self._send(status, payload)
 
-    def do_GET(self) -> None:  # noqa: N802 (the base class's name)
-        self._dispatch("GET")
 
-    def do_POST(self) -> None:  # noqa: N802
-        self._dispatch("POST")
+_date_cache = [0, ""]
 
-    def do_PUT(self) -> None:  # noqa: N802
-        self._dispatch("PUT")
+
+def _http_date() -> str:
+    """The Date header's value (RFC 9110's IMF-fixdate), formatted once a second."""
+    now = int(time.time())
+    if now != _date_cache[0]:
+        _date_cache[1] = email.utils.formatdate(now, usegmt=True)
+        _date_cache[0] = now
+    return _date_cache[1]
 
 
 def _omnidrive(sim: TwinSimulation, body: bytes, sid: str) -> tuple[int, Any]:

@@ -231,3 +231,80 @@ def test_advance_answers_each_samples_readings_as_the_get_routes_serve_them(twin
     status, got = _raw(port, "POST", "/sim/advance", b'{"samples": 1, "read": ["/sim/currents"]}')
     assert status == 200 and list(got["readings"][0]) == ["/sim/currents"]
     assert _raw(port, "POST", "/sim/advance", b'{"samples": 1}')[1] == {"time": pytest.approx(0.6), "samples": 6}
+
+
+def _exchange(port: int, data: bytes, answers: int) -> tuple[list[tuple[int, dict, object]], bool]:
+    """Send raw bytes on one connection; read ``answers`` answers (status, headers, JSON body) and
+    whether the twin then closed the connection."""
+    import socket
+
+    s = socket.create_connection(("127.0.0.1", port), timeout=5)
+    try:
+        s.sendall(data)
+        buf, out = b"", []
+        while len(out) < answers:
+            while b"\r\n\r\n" not in buf:
+                buf += s.recv(65536)
+            head, buf = buf.split(b"\r\n\r\n", 1)
+            lines = head.decode("latin-1").split("\r\n")
+            status = int(lines[0].split()[1])
+            headers = {k.lower(): v.strip() for k, v in (h.split(":", 1) for h in lines[1:])}
+            if status == 100:
+                out.append((100, headers, None))
+                continue
+            n = int(headers["content-length"])
+            while len(buf) < n:
+                buf += s.recv(65536)
+            out.append((status, headers, json.loads(buf[:n])))
+            buf = buf[n:]
+        s.settimeout(0.5)
+        try:
+            closed = s.recv(1) == b""
+        except TimeoutError:
+            closed = False
+        return out, closed
+    finally:
+        s.close()
+
+
+def test_http_layer_keep_alive_bodies_and_malformed_requests(twin):
+    """The twin's own request parsing: keep-alive and pipelining, unread bodies drained, HTTP/1.0,
+    case-insensitive headers, Expect: 100-continue, and JSON errors for what it cannot parse."""
+    port = twin.port
+    # pipelined on one connection: a 404 and a 405 with bodies (drained), a lowercase header, then a GET
+    got, closed = _exchange(port, b"POST /data/nothing HTTP/1.1\r\nContent-Length: 5\r\n\r\n[1,2]"
+                                  b"POST /data/bumper HTTP/1.1\r\nContent-Length: 2\r\n\r\n[]"
+                                  b"POST /data/omnidrive?sid=raw HTTP/1.1\r\ncontent-length: 9\r\n\r\n[0.1,0,0]"
+                                  b"GET /data/bumper HTTP/1.1\r\nHost: x\r\n\r\n", 4)  # fmt: skip
+    assert [g[0] for g in got] == [404, 405, 200, 200] and not closed
+    assert "error" in got[0][2] and "error" in got[1][2] and got[3][2] == {"value": False}
+    assert got[3][1]["content-type"] == "application/json" and "date" in got[3][1]
+    assert _raw(port, "GET", "/sim/log")[1][-1]["sid"] == "raw"
+    # HTTP/1.0 closes unless asked to keep alive; Connection: close closes
+    assert _exchange(port, b"GET /data/bumper HTTP/1.0\r\n\r\n", 1)[1] is True
+    got, closed = _exchange(port, b"GET /data/bumper HTTP/1.0\r\nConnection: keep-alive\r\n\r\n", 1)
+    assert got[0][1]["connection"] == "keep-alive" and not closed
+    assert _exchange(port, b"GET /data/bumper HTTP/1.1\r\nConnection: close\r\n\r\n", 1)[1] is True
+    # Expect: 100-continue (curl sends it for larger bodies)
+    got, _ = _exchange(port, b"POST /sim/advance HTTP/1.1\r\nExpect: 100-continue\r\nContent-Length: 14\r\n\r\n"
+                             b'{"samples": 1}', 2)  # fmt: skip
+    assert [g[0] for g in got] == [100, 200] and got[1][2]["samples"] == 2
+    log = _raw(port, "GET", "/sim/log")[1]
+    # what cannot be parsed: a JSON 400 (or 414, 431, 505), the connection closed, nothing changed
+    for data, status in [
+        (b"nonsense\r\n\r\n", 400),
+        (b"GET /data/bumper HTTP/2.0\r\n\r\n", 505),
+        (b"GET /data/bumper\r\n\r\n", 400),
+        (b"GET /" + b"a" * 9000 + b" HTTP/1.1\r\n\r\n", 414),
+        (b"GET /data/bumper HTTP/1.1\r\nX: " + b"a" * 9000 + b"\r\n\r\n", 431),
+        (b"GET /data/bumper HTTP/1.1\r\nno colon\r\n\r\n", 400),
+        (b"POST /data/omnidrive HTTP/1.1\r\nContent-Length: abc\r\n\r\n[0.2,0,0]", 400),
+        (b"POST /data/omnidrive HTTP/1.1\r\nContent-Length: -3\r\n\r\n[0.2,0,0]", 400),
+        (b"POST /data/omnidrive HTTP/1.1\r\nTransfer-Encoding: chunked\r\n\r\n9\r\n[0.2,0,0]\r\n0\r\n\r\n", 400),
+    ]:  # fmt: skip
+        got, closed = _exchange(port, data, 1)
+        assert got[0][0] == status and isinstance(got[0][2]["error"], str) and closed, data[:40]
+    assert _raw(port, "GET", "/sim/log")[1] == log
+    # a body without Content-Length: 400, and the connection goes on
+    got, closed = _exchange(port, b"POST /data/omnidrive HTTP/1.1\r\n\r\nGET /data/bumper HTTP/1.1\r\n\r\n", 2)
+    assert [g[0] for g in got] == [400, 200] and not closed

@@ -166,11 +166,75 @@ def _cut_after(csv_path: Path, epochs: int, apart: Path) -> None:
 
 
 # ---------------------------------------------------------------------- speed
-def speed(port: int, seconds: float = 5.0) -> dict[str, Any]:
-    """The issue's targets, measured against twins started here (lockstep, and wall clock at scales 1, 10)."""
+def _process_cpu_s(pid: int) -> float | None:
+    """User + system CPU seconds of a process so far (Linux ``/proc``; None elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _twin_process(*args: str):
+    """``python -m robotino_env.twin`` as its own process (as a robot is its own computer): (proc, port)."""
+    import subprocess
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    proc = subprocess.Popen([sys.executable, "-m", "robotino_env.twin", "--port", "0", *args],
+                            stdout=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    line = proc.stdout.readline()
+    return proc, int(line.split("http://127.0.0.1:")[1].split()[0])
+
+
+def _lockstep_env(port: int, reads: str):
+    import inspect
+
+    from robotino_env.real import RobotinoRealEnv
+
+    kw = {"lockstep_reads": reads} if "lockstep_reads" in inspect.signature(RobotinoRealEnv).parameters else {}
+    if reads != "advance" and not kw:
+        return None  # code from before lockstep_reads existed: it read through /data/ only
+    return RobotinoRealEnv("127.0.0.1", port, currents="sim", **kw)
+
+
+def _gets_and_epochs(port: int, seconds: float, pid: int | None = None) -> dict[str, Any]:
+    """GETs per second on one connection, then lockstep epochs per second (readings in the advance's
+    answer, then through /data/), against the twin on ``port``; with ``pid``, that process's CPU."""
+    from robotino_env.rest import Connection
+
+    out: dict[str, Any] = {}
+    c = Connection("127.0.0.1", port, 5.0, "speed")
+    cpu0, n, t0 = None if pid is None else _process_cpu_s(pid), 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        c.request("GET", "/data/distancesensorarray")
+        n += 1
+    out["twin_get_per_s_one_connection"] = n / (time.perf_counter() - t0)
+    if cpu0 is not None:
+        out["twin_cpu_s_per_get"] = (_process_cpu_s(pid) - cpu0) / n
+        # requests per second of the twin's own CPU: what one core would serve (None: below the clock tick)
+        out["twin_get_per_cpu_s"] = 1.0 / out["twin_cpu_s_per_get"] if out["twin_cpu_s_per_get"] > 0 else None
+    c.close()
+    for reads, key in (("advance", "lockstep_epochs_per_s"), ("data", "lockstep_epochs_per_s_data_reads")):
+        env = _lockstep_env(port, reads)
+        if env is None:
+            continue
+        env.reset(seed=0)
+        cpu0, n, t0 = None if pid is None else _process_cpu_s(pid), 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            env.step(n % 4)
+            n += 1
+        out[key] = n / (time.perf_counter() - t0)
+        if cpu0 is not None:
+            out[key.replace("epochs_per_s", "twin_cpu_s_per_epoch")] = (_process_cpu_s(pid) - cpu0) / n
+        env.close()
+    return out
+
+
+def speed(port: int, seconds: float = 5.0, x10_epochs: int = 100, x1_epochs: int = 20) -> dict[str, Any]:
+    """The issue's targets, measured against twins started here: lockstep (in this process, and as its
+    own process), and the wall clock at time scales 1 and 10 (in this process)."""
     import robotino_env  # noqa: F401
     from robotino_env.real import RobotinoRealEnv
-    from robotino_env.rest import Connection
     from robotino_env.twin import start_twin
 
     res: dict[str, Any] = {"versions": library_versions(), "cpus": os.cpu_count()}
@@ -180,24 +244,16 @@ def speed(port: int, seconds: float = 5.0) -> dict[str, Any]:
         pass
     srv = start_twin(port=port, clock="lockstep", seed=0)
     try:
-        c = Connection("127.0.0.1", srv.port, 5.0, "speed")
-        n, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            c.request("GET", "/data/distancesensorarray")
-            n += 1
-        res["twin_get_per_s_one_connection"] = n / (time.perf_counter() - t0)
-        c.close()
-        env = RobotinoRealEnv("127.0.0.1", srv.port, currents="sim")
-        env.reset(seed=0)
-        n, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            env.step(n % 4)
-            n += 1
-        res["lockstep_epochs_per_s"] = n / (time.perf_counter() - t0)
-        env.close()
+        res.update(_gets_and_epochs(srv.port, seconds))  # the twin in this process: one GIL for both
     finally:
         srv.close()
-    for scale, epochs in ((1.0, 20), (10.0, 100)):
+    proc, tport = _twin_process("--clock", "lockstep", "--seed", "0")
+    try:
+        res["twin_process"] = _gets_and_epochs(tport, seconds, pid=proc.pid)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    for scale, epochs in ((1.0, x1_epochs), (10.0, x10_epochs)):
         srv = start_twin(port=port, clock="wall", time_scale=scale, seed=0)
         try:
             env = RobotinoRealEnv("127.0.0.1", srv.port, currents="sim", time_scale=scale)
@@ -221,6 +277,10 @@ def speed(port: int, seconds: float = 5.0) -> dict[str, Any]:
             }  # fmt: skip
         finally:
             srv.close()
+    try:
+        res["loadavg_after"] = os.getloadavg()
+    except OSError:
+        pass
     return res
 
 
@@ -249,9 +309,10 @@ def main(argv: list[str] | None = None) -> None:
         p = argparse.ArgumentParser(prog="python -m benchmarks.real speed")
         p.add_argument("--port", type=int, default=0)
         p.add_argument("--seconds", type=float, default=5.0)
+        p.add_argument("--x10-epochs", type=int, default=100, help="epochs at time scale 10 (the target: 600 in 60 s)")
         p.add_argument("--out", default=None, help="JSON file for the results")
         a = p.parse_args(argv[1:])
-        res = speed(a.port, a.seconds)
+        res = speed(a.port, a.seconds, a.x10_epochs)
         print(json.dumps(res, indent=2))
         if a.out:
             write_json(a.out, res)

@@ -42,3 +42,16 @@ def test_interrupted_run_resumes_from_its_checkpoint(tmp_path):
         assert set(rows[0]) >= {"utility_terms.motor_avg", "M1", "IR9", "battery_v", "branch"}
     finally:
         server.close()
+
+
+def test_speed_smoke():
+    """``benchmarks.real speed`` with a tiny budget: every figure it reports is there (no timing asserted)."""
+    from benchmarks.real import speed
+
+    res = speed(0, seconds=0.2, x10_epochs=2, x1_epochs=1)
+    assert res["twin_get_per_s_one_connection"] > 0 and res["lockstep_epochs_per_s"] > 0
+    assert res["lockstep_epochs_per_s_data_reads"] > 0
+    proc = res["twin_process"]
+    assert proc["twin_get_per_s_one_connection"] > 0 and proc["lockstep_epochs_per_s"] > 0
+    assert proc["twin_cpu_s_per_get"] >= 0 and "lockstep_twin_cpu_s_per_epoch" in proc
+    assert res["wall_x1"]["epochs"] == 1 and res["wall_x10"]["epochs"] == 2

@@ -100,6 +100,7 @@ def run(cfg: dict[str, Any], out: Path, resume: bool = False, stop_after: int | 
             agent = ESMCAgent(env, metric=cfg["metric"], seed=cfg["seed"])
             start, resumes, seed = 0, 0, cfg["seed"]
         channels = tuple(agent.channel_names)
+        log = _tap_log(agent)
         new_file = not csv_path.exists()
         obs, _ = env.reset(seed=seed)
         agent.reset_context()
@@ -111,12 +112,9 @@ def run(cfg: dict[str, Any], out: Path, resume: bool = False, stop_after: int | 
                 writer.writerow(_columns(channels))
             for epoch in range(start, total):
                 action = agent.act(obs)
-                # the decision's branch and match count, as the agent's log will hold them (read before
-                # observe() clears it; agent.log.as_arrays() would copy the whole log every epoch)
-                decision, pred = agent._decision
-                branch, n_similar = int(decision.branch), 0 if pred is None else int(pred.n_similar)
                 obs, reward, terminated, truncated, info = env.step(action)
                 agent.observe(obs, reward, terminated, truncated, info)
+                branch, n_similar = int(log.last.branch), int(log.last.n_similar)  # the row observe() logged
                 if terminated or truncated:
                     obs, _ = env.reset()
                 bumper = float(obs[channels.index("bumper")]) if "bumper" in channels else 0.0
@@ -141,6 +139,29 @@ def run(cfg: dict[str, Any], out: Path, resume: bool = False, stop_after: int | 
         return {"stopped": False, "epochs": total}
     finally:
         env.close()
+
+
+def _tap_log(agent: Any) -> Any:
+    """Give the agent a log that keeps its last row: the epoch's branch and match count for the CSV.
+
+    Through esmc_agent's public names only (``agent.log``, ``esmc_agent.log.StepLog`` with its
+    ``state``/``set_state``/``append`` and ``Row``): the agent logs each step with ``log.append``
+    in ``observe``; ``agent.log.as_arrays()`` would copy the whole log every epoch. The log's
+    contents, and what ``agent.save`` writes, are unchanged.
+    """
+    from esmc_agent.log import Row, StepLog
+
+    class LastRowLog(StepLog):
+        last: Row | None = None
+
+        def append(self, obs: np.ndarray, info: dict, row: Row) -> None:
+            super().append(obs, info, row)
+            self.last = row
+
+    log = LastRowLog(len(agent.channel_names))
+    log.set_state(agent.log.state())
+    agent.log = log
+    return log
 
 
 def _collisions(csv_path: Path) -> int:

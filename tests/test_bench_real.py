@@ -40,6 +40,11 @@ def test_interrupted_run_resumes_from_its_checkpoint(tmp_path):
         agent = ESMCAgent.load(str(out / "agent.zip"))
         assert agent.num_timesteps == 30 and int(agent.memory_sizes().sum()) > 0  # 20 + 10 epochs of memory
         assert set(rows[0]) >= {"utility_terms.motor_avg", "M1", "IR9", "battery_v", "branch"}
+        # each row's branch and match count are those of the agent's own log (kept through the resume)
+        log = agent.log.as_arrays()
+        assert [int(r["branch"]) for r in rows] == log["branch"].tolist()
+        assert [int(r["n_similar"]) for r in rows] == log["n_similar"].tolist() and max(log["n_similar"]) > 0
+        assert [int(r["action"]) for r in rows] == log["action"].tolist()
     finally:
         server.close()
 

@@ -207,9 +207,12 @@ def test_wall_clock_twin_keepalive_holds_the_watchdog_and_epochs_take_0_5_s():
     """8 epochs against the wall-clock twin (a separate process) at time scale 1: no watchdog stop,
     each epoch 0.5 s of wall time, at most 0.15 s more, median under 0.55 s.
 
-    Time scale 1, not the issue's 10: on this 2-core machine under a load of 6, time scale 10 (a 20 ms
-    watchdog) gave 13 watchdog stops in 20 epochs and 0.07-0.30 s epochs (the keep-alive and the
-    twin starve for 100 ms at a time); ``benchmarks.real --speed`` measures it instead.
+    Time scale 1, not the issue's 10: on this 2-core machine under load, time scale 10 (a 20 ms
+    watchdog, a post every 5 ms) is not reliable. Measured: under a load of 6, 13 watchdog stops in
+    20 epochs (an earlier session); after the faster twin and client (issue 21, second session), at
+    a load of 3, 40 epochs x 5 runs at nice 19 gave 1, 2, 4, 9 and 4 stops, and 3, 2, 1 at nice 10:
+    the keep-alive and the twin starve for up to 180 ms at a time, which no client can hide.
+    ``python -m benchmarks.real speed`` measures time scale 10 on a quiet machine instead.
     """
     from robotino_env.rest import Connection
 

@@ -40,5 +40,23 @@ def test_interrupted_run_resumes_from_its_checkpoint(tmp_path):
         agent = ESMCAgent.load(str(out / "agent.zip"))
         assert agent.num_timesteps == 30 and int(agent.memory_sizes().sum()) > 0  # 20 + 10 epochs of memory
         assert set(rows[0]) >= {"utility_terms.motor_avg", "M1", "IR9", "battery_v", "branch"}
+        # each row's branch and match count are those of the agent's own log (kept through the resume)
+        log = agent.log.as_arrays()
+        assert [int(r["branch"]) for r in rows] == log["branch"].tolist()
+        assert [int(r["n_similar"]) for r in rows] == log["n_similar"].tolist() and max(log["n_similar"]) > 0
+        assert [int(r["action"]) for r in rows] == log["action"].tolist()
     finally:
         server.close()
+
+
+def test_speed_smoke():
+    """``benchmarks.real speed`` with a tiny budget: every figure it reports is there (no timing asserted)."""
+    from benchmarks.real import speed
+
+    res = speed(0, seconds=0.2, x10_epochs=2, x1_epochs=1)
+    assert res["twin_get_per_s_one_connection"] > 0 and res["lockstep_epochs_per_s"] > 0
+    assert res["lockstep_epochs_per_s_data_reads"] > 0
+    proc = res["twin_process"]
+    assert proc["twin_get_per_s_one_connection"] > 0 and proc["lockstep_epochs_per_s"] > 0
+    assert proc["twin_cpu_s_per_get"] >= 0 and "lockstep_twin_cpu_s_per_epoch" in proc
+    assert res["wall_x1"]["epochs"] == 1 and res["wall_x10"]["epochs"] == 2

@@ -44,17 +44,23 @@ def _transported(sample: np.ndarray) -> np.ndarray:
     return np.clip(out, robot.OBS_LOW, robot.OBS_HIGH)
 
 
-def test_same_as_robotinobox_through_the_lockstep_twin(lockstep):
-    """Same seed and actions: RobotinoReal-v1 (currents="sim") reads what RobotinoBox-v1 simulates.
+@pytest.mark.parametrize("reads", ["advance", "data"])
+def test_same_as_robotinobox_through_the_lockstep_twin(lockstep, reads):
+    """Same seed and actions: RobotinoReal-v1 (currents="sim") reads what RobotinoBox-v1 simulates,
+    with the readings in /sim/advance's answers (the default) and through a GET /data/... each.
 
     Stated tolerance. While the action changes every epoch: bumper and M1-M3 bit for bit, accel within
     1e-12 m/s^2 (the analog calibration's round trip), IR equal to RobotinoBox's samples passed
     through API2's table (volts outside 0.30-2.55 V clamp to its ends: the REST API's metres) within
     1e-12 V. After a repeated action the simulations can differ by a few ulps (the twin cannot see
     RobotinoBox's epoch boundaries, where its ramp re-bases): then 1e-9 on the samples. Rewards within
-    1e-12; the float32 observations of bumper and currents equal throughout.
+    1e-12; the float32 observations of bumper and currents equal throughout. Round trips per epoch:
+    5 x (omnidrive, advance) with the readings in the advance's answer, 5 x 6 through /data/.
     """
-    real = _real(lockstep)
+    real = _real(lockstep, lockstep_reads=reads)
+    calls = []
+    request = real._conn.request
+    real._conn.request = lambda method, path, body=None: calls.append(path) or request(method, path, body)
     box = gym.make("RobotinoBox-v1").unwrapped
     o_real, info = real.reset(seed=7)
     o_box, _ = box.reset(seed=7)
@@ -62,9 +68,11 @@ def test_same_as_robotinobox_through_the_lockstep_twin(lockstep):
     np.testing.assert_array_equal(o_real[:4], o_box[:4])
     actions = [0, 2, 1, 3, 0, 1] + [int(a) for a in np.random.default_rng(3).integers(4, size=34)]
     for e, a in enumerate(actions):
+        calls.clear()
         o_real, r_real, term, trunc, info = real.step(a)
         o_box, r_box, *_ = box.step(a)
         assert not term and not trunc
+        assert len(calls) == (10 if reads == "advance" else 30) and calls.count("/data/omnidrive") == 5
         tol = 1e-12 if e < 6 else 1e-9
         if e < 6:
             np.testing.assert_array_equal(real._samples[:, :4], box._samples[:, :4])
@@ -199,9 +207,13 @@ def test_wall_clock_twin_keepalive_holds_the_watchdog_and_epochs_take_0_5_s():
     """8 epochs against the wall-clock twin (a separate process) at time scale 1: no watchdog stop,
     each epoch 0.5 s of wall time, at most 0.15 s more, median under 0.55 s.
 
-    Time scale 1, not the issue's 10: on this 2-core machine under a load of 6, time scale 10 (a 20 ms
-    watchdog) gave 13 watchdog stops in 20 epochs and 0.07-0.30 s epochs (the keep-alive and the
-    twin starve for 100 ms at a time); ``benchmarks.real --speed`` measures it instead.
+    Time scale 1, not the issue's 10: on this 2-core machine under load, time scale 10 (a 20 ms
+    watchdog, a post every 5 ms) is not reliable. Measured: under a load of 6, 13 watchdog stops in
+    20 epochs (an earlier session); after the faster twin and client (issue 21, second session), 16
+    of 17 runs of 40 epochs against a twin process had 1-9 stops (load 2.6-5.8, nice 0, 10 and 19):
+    the keep-alive and the twin each go without CPU for 100 ms and more at a time, which no client
+    can hide. This test at time scale 1 passed 3 of 3 times at a load of 5.5-5.9 (nice 19).
+    ``python -m benchmarks.real speed`` measures time scale 10 on a quiet machine instead.
     """
     from robotino_env.rest import Connection
 
@@ -230,17 +242,17 @@ def test_wall_clock_twin_keepalive_holds_the_watchdog_and_epochs_take_0_5_s():
 def test_exception_and_keyboardinterrupt_in_step_stop_the_robot(lockstep):
     env = _real(lockstep)
     env.reset(seed=0)
-    original = env._read_sample
+    original = env._sample_from
     for exc in (RuntimeError("sensor failure"), KeyboardInterrupt()):
         calls = {"n": 0}
 
-        def failing(exc=exc):
+        def failing(bodies, exc=exc):
             calls["n"] += 1
             if calls["n"] == 3:
                 raise exc
-            return original()
+            return original(bodies)
 
-        env._read_sample = failing
+        env._sample_from = failing
         with pytest.raises(type(exc)):
             env.step(0)
         assert lockstep.sim.log[-1]["v"] == [0.0, 0.0, 0.0]

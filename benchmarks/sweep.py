@@ -316,7 +316,8 @@ def record_path(run: Run, out: Path) -> Path:
 
 
 def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = None,
-                data_only: Sequence[str] | None = None, check_config: bool = True) -> dict[str, Any] | None:
+                data_only: Sequence[str] | None = None, check_config: bool = True,
+                optional: Sequence[str] = ()) -> dict[str, Any] | None:
     """The run's record if it is complete: same config, same code, every file there; else None.
 
     A run class may add a check of its own files (``run.check(record, out) -> bool``, e.g. row counts).
@@ -326,6 +327,8 @@ def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = No
         code version its runs were made by). None: everything, and the same code (resume).
     :param check_config: False: a record of this name counts whatever its config (a replot shows the
         data as made; the caller says where the config differs from today's).
+    :param optional: roles of :meth:`Run.outputs` that may be absent on a resume (config and code must
+        still match): e.g. a comparison's model zips, for records copied or committed without them.
     """
     try:
         record = json.loads(record_path(run, out).read_text())
@@ -337,6 +340,7 @@ def load_record(run: Run, out: Path, code: dict[str, dict[str, str]] | None = No
         return None
     runs = Path(out) / "runs"
     need = run.outputs() if data_only is None else {k: v for k, v in run.outputs().items() if k in data_only}
+    need = {k: v for k, v in need.items() if k not in optional}
     if not all((runs / f).exists() for f in need.values()):
         return None
     check = getattr(run, "check", None)
@@ -380,7 +384,8 @@ class ProgressBar:
 # ------------------------------------------------------------------------------------ executing
 def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "process", address: str | None = None,
             progress: bool = True, retries: int = 3, runtime_env: dict[str, Any] | None = None,
-            describe: Callable[[dict[str, Any]], str] | None = None) -> dict[str, float]:
+            describe: Callable[[dict[str, Any]], str] | None = None,
+            optional: Callable[[Run], Sequence[str]] | None = None) -> dict[str, float]:
     """Run what is not complete yet, phase by phase (``run.phase``, default 0: a run of phase 1 may read
     the files of phase-0 runs, as Fig. 7's failure run reads its trained agent).
 
@@ -391,6 +396,8 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
         screen line; Ray: drawn by the driver from the tasks' reports, where stderr is a terminal).
     :param retries: Ray: how often a task whose worker died is tried again.
     :param describe: the log line of a finished run's record.
+    :param optional: a run's output roles that need not be there for it to count as complete
+        (:func:`load_record`'s ``optional``), e.g. the model zips of records committed without them.
     :return: wall seconds spent per phase; raises ``SystemExit`` naming the failed runs (the complete
         ones are saved and skipped on a rerun).
     """
@@ -400,7 +407,7 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
         raise ValueError(f"jobs must be at least 1, got {jobs}")
     out = Path(out)
     runs = list(dict.fromkeys(runs))
-    todo = [r for r in runs if load_record(r, out) is None]
+    todo = [r for r in runs if load_record(r, out, optional=optional(r) if optional else ()) is None]
     print(f"{len(runs)} runs: {len(runs) - len(todo)} complete (skipped), {len(todo)} to run, "
           f"{jobs} job(s), backend {backend}; output in {out}", flush=True)
     spent: dict[str, float] = {}

@@ -114,6 +114,52 @@ def test_code_fingerprint_follows_the_sweeps_not_every_benchmark(tmp_path, monke
 
 
 @dataclass(frozen=True)
+class ZipRun(SquareRun):
+    """SquareRun with a second output, as a comparison run's model zip beside its curve."""
+
+    def outputs(self) -> dict:
+        return {"txt": f"{self.name}.txt", "model": f"{self.name}.model.zip"}
+
+    def execute(self, out: Path, progress=None) -> dict:
+        write_text(Path(out) / "runs" / f"{self.name}.model.zip", "weights")
+        return super().execute(out, progress)
+
+
+def test_a_resume_may_go_on_without_optional_files_but_not_with_other_code(tmp_path, capsys):
+    """Records committed without their model zips (to go on with a sweep on another machine) count as done
+    with ``optional``, and only then; the curve, the config and the code must still match."""
+    runs = [ZipRun(2), ZipRun(3)]
+    sweep.execute(runs, tmp_path, progress=False)
+    for r in runs:
+        (tmp_path / "runs" / r.outputs()["model"]).unlink()
+    assert sweep.load_record(ZipRun(2), tmp_path) is None
+    assert sweep.load_record(ZipRun(2), tmp_path, optional=["model"]) is not None
+    rec = json.loads((tmp_path / "runs" / "square3.json").read_text())
+    rec["code"]["esmc_agent"]["sha256"] = "f" * 16
+    (tmp_path / "runs" / "square3.json").write_text(json.dumps(rec))
+    capsys.readouterr()
+    sweep.execute(runs, tmp_path, progress=False, optional=lambda r: ["model"])
+    assert "1 complete (skipped), 1 to run" in capsys.readouterr().out  # square3: other code
+    sweep.execute(runs, tmp_path, progress=False)  # without optional: square2 has no zip, so it runs again
+    assert "1 complete (skipped), 1 to run" in capsys.readouterr().out
+    (tmp_path / "runs" / "square2.txt").unlink()
+    assert sweep.load_record(ZipRun(2), tmp_path, optional=["model"]) is None  # the curve is not optional
+
+
+def test_compare_models_optional_names_the_zips_only():
+    from benchmarks.compare import cli
+
+    args = cli.parse_args(["--quick", "--agents", "esmc", "random", "--models-optional"])
+    assert args.models_optional
+    specs = cli.run_specs(args, must_exist=False)
+    roles = {s.agent: cli._model_roles(s) for s in specs}
+    assert roles["random"] == []
+    esmc = next(s for s in specs if s.agent == "esmc")
+    assert roles["esmc"] and set(roles["esmc"]) == set(esmc.outputs()) - {"csv"}
+    assert not cli.parse_args(["--quick"]).models_optional
+
+
+@dataclass(frozen=True)
 class ModelRun(SquareRun):
     """SquareRun on a scene of its own, as a comparison run with ``--env-kwargs '{"xml_file": ...}'``."""
 

@@ -65,6 +65,11 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
     p.add_argument("--evaluate", type=Path, metavar="DIR",
                    help="evaluate the saved models in DIR again (with --eval-episodes/--eval-steps: new numbers)")
     p.add_argument("--no-progress", dest="progress", action="store_const", const=False, help="no progress bars")
+    p.add_argument("--models-optional", action="store_const", const=True,
+                   help="resume: a run whose record and curve are complete (same config, code, model files and "
+                        "libraries) counts as done without its model zips, e.g. records committed or copied without "
+                        "them to go on with a sweep on another machine; such a run keeps the frozen evaluations of "
+                        "its record, and --evaluate cannot check them again")
     ns = vars(p.parse_args(argv))
     given = {k: v for k, v in ns.items() if v is not None and k not in ("quick", "replot", "evaluate")}
     if ns.get("agents"):
@@ -166,16 +171,24 @@ def _load_settings(out: Path, p: argparse.ArgumentParser) -> dict[str, Any]:
     raise AssertionError  # p.error exits
 
 
-def load_records(specs: list[CompareRun], out: Path, data_only: bool = False) -> dict[CompareRun, dict[str, Any]]:
+def _model_roles(run: CompareRun) -> list[str]:
+    """The roles of a run's model zips among its outputs (``--models-optional``)."""
+    return [k for k in run.outputs() if k.startswith("model")]
+
+
+def load_records(specs: list[CompareRun], out: Path, data_only: bool = False,
+                 models_optional: bool = False) -> dict[CompareRun, dict[str, Any]]:
     """The complete runs among ``specs``, each record with its curve under ``"curve"``.
 
     :param data_only: ``--replot``: runs with their record and curve count, whatever code made them,
         whatever config today's files would give them, and whether or not their models are there (the
         repository keeps the data, not the models); a warning says where code or config differ.
+    :param models_optional: a resume's report: complete runs count without their model zips.
     """
     records, other_config, other_code = {}, [], []
     for run in specs:
-        rec = sweep.load_record(run, out, data_only=("csv",) if data_only else None, check_config=not data_only)
+        rec = sweep.load_record(run, out, data_only=("csv",) if data_only else None, check_config=not data_only,
+                                optional=_model_roles(run) if models_optional else ())
         if rec is not None:
             rec["curve"] = read_csv(out / "runs" / run.outputs()["csv"])
             records[run] = rec
@@ -248,8 +261,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         write_json(old, {"settings": settings, "fields": list(ANALYSIS_FIELDS)})
         print(f"{len(specs)} runs of budgets {sorted({s.steps for s in specs})} in {out}")
         sweep.execute(specs, out, args.jobs, args.backend, args.address, args.progress,
-                      runtime_env=json.loads(args.runtime_env) if args.runtime_env else None, describe=_describe)
-    records = load_records(specs, out, data_only=args.replot)
+                      runtime_env=json.loads(args.runtime_env) if args.runtime_env else None, describe=_describe,
+                      optional=_model_roles if args.models_optional else None)
+    records = load_records(specs, out, data_only=args.replot, models_optional=args.models_optional)
     if not records:
         raise SystemExit(f"no complete runs in {out / 'runs'}; run the comparison first")
     if len(records) < len(specs):

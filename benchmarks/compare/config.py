@@ -50,6 +50,7 @@ class CompareArgs:
     env_kwargs: str = "{}"  # JSON, passed to gymnasium.make
     fitted: bool = True  # SB3 runs of their own at each checkpoint budget (schedules fit the budget)
     progress: bool = True
+    models_optional: bool = False  # resume: complete records without their model zips count as done
     quick: bool = False
     replot: bool = False
     evaluate: Path | None = None

@@ -2,6 +2,9 @@
 on tiny envs: the windowed discounted returns, the episode's rest at its end, max into a stored key, the
 k-nearest estimate, the least recently used pair replaced, and a saved agent that acts as it did."""
 
+from dataclasses import replace
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -121,3 +124,27 @@ def test_the_cost_script_runs():
 
     rows = mfec_speed.main(["--steps", "1000"])
     assert len(rows) == 1 and rows[0][:2] == (1000, 541)  # 460 steps still waiting for their window
+
+
+def test_the_readmes_mfec_numbers_come_from_the_committed_records():
+    """README, "Where MFEC stands": MFEC's 10 seeds in ``assets/data/compare-v1-rerun`` give the quoted
+    IQMs at the budget and at step 1,200 and the censored learning speed within 9,600 steps."""
+    from benchmarks import compare
+    from benchmarks.compare.analysis import summarise
+    from benchmarks.compare.cli import load_records
+    from benchmarks.compare.runs import run_specs
+
+    folder = Path(__file__).resolve().parents[1] / "assets" / "data" / "compare-v1-rerun"
+    args = compare.parse_args(["--replot", "--out", str(folder)])
+    specs = [s for s in run_specs(args, must_exist=False) if s.agent == "mfec"]
+    records = load_records(specs, folder, data_only=True)
+    assert len(records) == len(specs) == 10
+    group = summarise(records, replace(args, bootstrap_reps=200))["groups"][0]
+    at = group["checkpoints"]
+    assert round(at["50000"]["trailing"]["collision_rate"]["iqm"], 3) == 0.002
+    assert round(at["50000"]["trailing"]["utility"]["iqm"], 3) == -0.211
+    assert round(at["50000"]["trailing"]["motor_current"]["iqm"], 3) == 0.259
+    assert round(at["50000"]["auc"]["utility"]["iqm"], 3) == -0.230
+    assert round(at["1200"]["trailing"]["collision_rate"]["iqm"], 3) == 0.255
+    sustained = group["speed"]["9600"]["sustained"]
+    assert (sustained["reached"], sustained["median"]) == (9, 3150.0)

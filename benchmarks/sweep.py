@@ -397,7 +397,9 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
     :param retries: Ray: how often a task whose worker died is tried again.
     :param describe: the log line of a finished run's record.
     :param optional: a run's output roles that need not be there for it to count as complete
-        (:func:`load_record`'s ``optional``), e.g. the model zips of records committed without them.
+        (:func:`load_record`'s ``optional``), e.g. the model zips of records committed without them. A
+        later-phase run must not read such a file of a skipped run (nothing checks that; the
+        comparison's runs read none).
     :return: wall seconds spent per phase; raises ``SystemExit`` naming the failed runs (the complete
         ones are saved and skipped on a rerun).
     """
@@ -408,7 +410,9 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
     out = Path(out)
     runs = list(dict.fromkeys(runs))
     todo = [r for r in runs if load_record(r, out, optional=optional(r) if optional else ()) is None]
-    print(f"{len(runs)} runs: {len(runs) - len(todo)} complete (skipped), {len(todo)} to run, "
+    bare = sum(1 for r in runs if r not in todo and optional and load_record(r, out) is None)
+    print(f"{len(runs)} runs: {len(runs) - len(todo)} complete (skipped"
+          + (f"; {bare} of them without their optional files" if bare else "") + f"), {len(todo)} to run, "
           f"{jobs} job(s), backend {backend}; output in {out}", flush=True)
     spent: dict[str, float] = {}
     failures: list[tuple[str, BaseException]] = []

@@ -142,6 +142,30 @@ def test_rerun_skips_complete_runs_and_redoes_missing_or_other_code(quick_run, c
     assert {k.split(".")[0] for k in changed} == {gone, stale.stem}
 
 
+def test_models_optional_resumes_records_without_their_zips(quick_run, tmp_path, capsys):
+    """Records committed without their model zips: with ``--models-optional`` a resume skips them and its
+    report counts them; ``--evaluate`` names them apart from incomplete runs; without the flag they rerun
+    (``tests/test_sweep.py`` checks that at the sweep's level)."""
+    import shutil
+
+    out = tmp_path / "committed"
+    shutil.copytree(quick_run[0], out)
+    n = len(GROUPS) * QUICK["seeds"] + 4 * QUICK["seeds"]
+    zips = list((out / "runs").glob("*.zip"))
+    bare = {p.name.split(".")[0] for p in zips}
+    assert zips and 0 < len(bare) < n  # the random runs have no model
+    for p in zips:
+        p.unlink()
+    capsys.readouterr()
+    summary = compare.main(["--quick", "--out", str(out), "--no-progress", "--models-optional"])
+    printed = capsys.readouterr().out
+    assert f"{n} runs: {n} complete (skipped; {len(bare)} of them without their optional files), 0 to run" in printed
+    assert summary["runs"] == n and "not complete" not in printed
+    res = compare.main(["--evaluate", str(out), "--no-progress"])
+    assert sorted(res["without_models"]) == sorted(bare) and res["missing"] == []
+    assert "without their model zips (not evaluated)" in capsys.readouterr().out
+
+
 def test_replot_reuses_the_stored_settings_and_changes_no_number(quick_run, capsys):
     out, _ = quick_run
     before = json.loads((out / "summary.json").read_text())

@@ -128,23 +128,43 @@ def test_the_cost_script_runs():
 
 def test_the_readmes_mfec_numbers_come_from_the_committed_records():
     """README, "Where MFEC stands": MFEC's 10 seeds in ``assets/data/compare-v1-rerun`` give the quoted
-    IQMs at the budget and at step 1,200 and the censored learning speed within 9,600 steps."""
+    IQMs (at steps 1,200, 9,600 and 50,000, frozen included), the censored learning speed, the seeds 0-3
+    that a first run of them gave too, and, against the correlation eSMC's 10 published seeds in
+    ``assets/data/compare-v1``, the paired utility differences and rliable's probability of improvement
+    (the intervals, bootstrapped, are not checked here)."""
     from benchmarks import compare
     from benchmarks.compare.analysis import summarise
     from benchmarks.compare.cli import load_records
     from benchmarks.compare.runs import run_specs
 
-    folder = Path(__file__).resolve().parents[1] / "assets" / "data" / "compare-v1-rerun"
-    args = compare.parse_args(["--replot", "--out", str(folder)])
-    specs = [s for s in run_specs(args, must_exist=False) if s.agent == "mfec"]
-    records = load_records(specs, folder, data_only=True)
-    assert len(records) == len(specs) == 10
-    group = summarise(records, replace(args, bootstrap_reps=200))["groups"][0]
-    at = group["checkpoints"]
-    assert round(at["50000"]["trailing"]["collision_rate"]["iqm"], 3) == 0.002
-    assert round(at["50000"]["trailing"]["utility"]["iqm"], 3) == -0.211
-    assert round(at["50000"]["trailing"]["motor_current"]["iqm"], 3) == 0.259
-    assert round(at["50000"]["auc"]["utility"]["iqm"], 3) == -0.230
-    assert round(at["1200"]["trailing"]["collision_rate"]["iqm"], 3) == 0.255
-    sustained = group["speed"]["9600"]["sustained"]
-    assert (sustained["reached"], sustained["median"]) == (9, 3150.0)
+    data = Path(__file__).resolve().parents[1] / "assets" / "data"
+
+    def group(folder, agent):
+        args = compare.parse_args(["--replot", "--out", str(folder)])
+        specs = [s for s in run_specs(args, must_exist=False) if s.agent == agent and s.steps == args.steps]
+        records = load_records(specs, folder, data_only=True)
+        assert len(records) == len(specs) == 10
+        return summarise(records, replace(args, bootstrap_reps=200))["groups"][0]
+
+    mfec, esmc = group(data / "compare-v1-rerun", "mfec"), group(data / "compare-v1", "esmc")
+    at = mfec["checkpoints"]
+
+    def iqm(c, kind, key):
+        return round(at[c][kind][key]["iqm"], 3)
+
+    assert (iqm("50000", "trailing", "collision_rate"), iqm("50000", "auc", "collision_rate")) == (0.002, 0.013)
+    assert (iqm("50000", "trailing", "utility"), iqm("50000", "auc", "utility")) == (-0.211, -0.230)
+    assert iqm("50000", "trailing", "motor_current") == 0.259
+    assert (iqm("1200", "trailing", "collision_rate"), iqm("9600", "trailing", "collision_rate")) == (0.255, 0.004)
+    frozen = at["50000"]["eval"]["deterministic"]
+    assert (round(frozen["collision_rate"]["iqm"], 3), round(frozen["utility"]["iqm"], 3)) == (0.005, -0.218)
+    assert [round(v, 3) for v in frozen["collision_rate"]["per_seed"][:4]] == [0.004, 0.002, 0.022, 0.002]
+    assert [round(v, 3) for v in frozen["utility"]["per_seed"][:4]] == [-0.207, -0.190, -0.259, -0.212]
+    within = mfec["speed"]
+    assert (within["9600"]["sustained"]["reached"], within["9600"]["sustained"]["median"]) == (9, 3150.0)
+    assert (within["50000"]["sustained"]["reached"], within["50000"]["sustained"]["median"]) == (10, 4550.0)
+    for kind, diff, p in (("trailing", 0.014, 0.82), ("auc", 0.033, 0.99)):
+        a = np.array(esmc["checkpoints"]["50000"][kind]["utility"]["per_seed"])
+        b = np.array(at["50000"][kind]["utility"]["per_seed"])
+        assert round(float((a - b).mean()), 3) == diff  # the same seeds, in order
+        assert round(float((a[:, None] > b[None, :]).mean() + 0.5 * (a[:, None] == b[None, :]).mean()), 2) == p

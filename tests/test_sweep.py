@@ -115,10 +115,14 @@ def test_code_fingerprint_follows_the_sweeps_not_every_benchmark(tmp_path, monke
 
 @dataclass(frozen=True)
 class ZipRun(SquareRun):
-    """SquareRun with a second output, as a comparison run's model zip beside its curve."""
+    """SquareRun with a second output, as a comparison run's model zip beside its curve, and a check of its
+    own files, as a comparison run's row count."""
 
     def outputs(self) -> dict:
         return {"txt": f"{self.name}.txt", "model": f"{self.name}.model.zip"}
+
+    def check(self, record: dict, out: Path) -> bool:
+        return (Path(out) / "runs" / f"{self.name}.txt").read_text() == str(self.n ** 2)
 
     def execute(self, out: Path, progress=None) -> dict:
         write_text(Path(out) / "runs" / f"{self.name}.model.zip", "weights")
@@ -134,12 +138,20 @@ def test_a_resume_may_go_on_without_optional_files_but_not_with_other_code(tmp_p
         (tmp_path / "runs" / r.outputs()["model"]).unlink()
     assert sweep.load_record(ZipRun(2), tmp_path) is None
     assert sweep.load_record(ZipRun(2), tmp_path, optional=["model"]) is not None
+    path = tmp_path / "runs" / "square2.json"
+    kept = path.read_text()
+    path.write_text(json.dumps({**json.loads(kept), "config": {"n": 99}}))  # another config
+    assert sweep.load_record(ZipRun(2), tmp_path, optional=["model"]) is None
+    path.write_text(kept)
+    (tmp_path / "runs" / "square2.txt").write_text("5")  # a curve cut short: the run's own check
+    assert sweep.load_record(ZipRun(2), tmp_path, optional=["model"]) is None
+    (tmp_path / "runs" / "square2.txt").write_text("4")
     rec = json.loads((tmp_path / "runs" / "square3.json").read_text())
     rec["code"]["esmc_agent"]["sha256"] = "f" * 16
     (tmp_path / "runs" / "square3.json").write_text(json.dumps(rec))
     capsys.readouterr()
     sweep.execute(runs, tmp_path, progress=False, optional=lambda r: ["model"])
-    assert "1 complete (skipped), 1 to run" in capsys.readouterr().out  # square3: other code
+    assert "1 complete (skipped; 1 of them without their optional files), 1 to run" in capsys.readouterr().out  # square3: other code
     sweep.execute(runs, tmp_path, progress=False)  # without optional: square2 has no zip, so it runs again
     assert "1 complete (skipped), 1 to run" in capsys.readouterr().out
     (tmp_path / "runs" / "square2.txt").unlink()

@@ -66,10 +66,11 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
                    help="evaluate the saved models in DIR again (with --eval-episodes/--eval-steps: new numbers)")
     p.add_argument("--no-progress", dest="progress", action="store_const", const=False, help="no progress bars")
     p.add_argument("--models-optional", action="store_const", const=True,
-                   help="resume: a run whose record and curve are complete (same config, code, model files and "
-                        "libraries) counts as done without its model zips, e.g. records committed or copied without "
-                        "them to go on with a sweep on another machine; such a run keeps the frozen evaluations of "
-                        "its record, and --evaluate cannot check them again")
+                   help="resume: a run whose record and curve are complete (same config, same fingerprint: "
+                        "esmc_agent/robotino_env code, MJCF scene files, libraries) counts as done without its model "
+                        "zips, e.g. records committed or copied without them to go on with a sweep on another "
+                        "machine; such a run keeps the frozen evaluations of its record, and --evaluate cannot "
+                        "check them again")
     ns = vars(p.parse_args(argv))
     given = {k: v for k, v in ns.items() if v is not None and k not in ("quick", "replot", "evaluate")}
     if ns.get("agents"):
@@ -245,6 +246,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"evaluated {len(res['evaluations'])} runs' saved models again into {out / name}; "
               f"{res['matches_stored']} checkpoint(s) equal the stored numbers, {len(res['differ'])} differ"
               + (f", {len(res['missing'])} run(s) incomplete" if res["missing"] else "")
+              + (f", {len(res['without_models'])} complete run(s) without their model zips (not evaluated)"
+                 if res["without_models"] else "")
               + (f"; {len(res['made_by_other_code'])} run(s) were made by other code than now"
                  if res["made_by_other_code"] else ""))
         return res

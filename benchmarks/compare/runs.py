@@ -369,11 +369,14 @@ def evaluate_saved(args: CompareArgs, specs: list[CompareRun], out: Path, episod
     from tqdm.auto import tqdm
 
     code = sweep.code_fingerprint()
-    results, same, differ, missing, other_code = {}, 0, [], [], []
+    results, same, differ, missing, other_code, no_models = {}, 0, [], [], [], []
     for run in tqdm(specs, desc="evaluate", unit="run", disable=not args.progress or None):
         record = sweep.load_record(run, out, data_only=tuple(run.outputs()))  # the models; any code
         if record is None:
-            missing.append(run.name)
+            if sweep.load_record(run, out, data_only=("csv",), check_config=False) is not None:
+                no_models.append(run.name)  # complete, its zips not kept (committed or copied without them)
+            else:
+                missing.append(run.name)
             continue
         if not sweep.same_code(record, run=run):
             other_code.append(run.name)
@@ -388,5 +391,5 @@ def evaluate_saved(args: CompareArgs, specs: list[CompareRun], out: Path, episod
                 else:
                     differ.append(f"{run.name} @{c}")
     return {"evaluations": results, "matches_stored": same, "differ": differ, "missing": missing,
-            "made_by_other_code": other_code, "code_now": code,
+            "without_models": no_models, "made_by_other_code": other_code, "code_now": code,
             "episodes": episodes or args.eval_episodes, "steps_per_episode": steps or args.eval_steps}

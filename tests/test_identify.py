@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,6 +12,8 @@ from benchmarks.identify import compare, data, replay
 from robotino_env import RobotinoBoxEnv
 from robotino_env.drive import DRIVE_V1, Drive
 from robotino_env.robotino_box import GEAR, wheel_speeds
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_subset_is_complete_and_in_the_sims_convention():
@@ -225,3 +230,24 @@ def test_v2_surface_argument_and_default():
         RobotinoBoxEnv(drive="v1", surface="gray")
     with pytest.raises(ValueError, match="surface must be one of"):
         RobotinoBoxEnv(drive="v2", surface="carpet")
+
+
+def test_v2_checks_compares_each_timestep_with_the_smallest(tmp_path):
+    """The timestep check behind the model README's 'Timestep' sentence: each value against the smallest
+    timestep's, in % (by hand: -0.5 against -0.4 is +25 %); the 5 ms run is the committed one's."""
+    from benchmarks.identify import v2_checks
+
+    fake = {"0.002": {"peak_max": 1.0, "random_utility": -0.5, "random_terms": {"motor_inc": -0.2}},
+            "0.001": {"peak_max": 0.8, "random_utility": -0.4, "random_terms": {"motor_inc": -0.2}}}
+    off = v2_checks.off_reference(fake)
+    assert off["0.001"] == {"peak_max": 0.0, "random_utility": 0.0, "motor_inc": 0.0}
+    assert off["0.002"] == pytest.approx({"peak_max": 25.0, "random_utility": 25.0, "motor_inc": 0.0})
+    out = tmp_path / "v.json"
+    got = v2_checks.main(["--timesteps", "0.005", "0.0025", "--epochs", "100", "--speed-timesteps", "--out", str(out)])
+    assert json.loads(out.read_text()) == json.loads(json.dumps(got)) and "speed" not in got
+    committed = json.loads((ROOT / "assets" / "data" / "identify" / "v2_timesteps.json").read_text())
+    assert got["convergence"]["0.005"]["random_terms"] == committed["convergence"]["0.005"]["random_terms"]
+    assert round(committed["percent_off_smallest_timestep"]["0.00125"]["motor_inc"], 1) == 1.5
+    assert round(committed["percent_off_smallest_timestep"]["0.002"]["motor_inc"], 1) == 3.5
+    with pytest.raises(SystemExit):
+        v2_checks.main(["--timesteps", "0.005"])

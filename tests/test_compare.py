@@ -301,6 +301,56 @@ def test_published_v1_data_is_complete():
     assert not list((folder / "runs").glob("*.zip"))
 
 
+#: The folder whose table the README publishes under "Results on RobotinoBox-v1".
+PUBLISHED_V1 = ROOT / "assets" / "data" / "compare-v1-rerun"
+
+
+def test_the_readmes_published_v1_table_comes_from_the_committed_records():
+    """README, "Results on RobotinoBox-v1": its table is ``short_table`` of the committed summary, every
+    row, and nothing else; the summary is what the committed records give again (every IQM and per-seed
+    value at every checkpoint, frozen evaluations included, and every learning-speed count and censored
+    median; the bootstrap intervals are not recomputed here), from one code version, all 10 seeds."""
+    from dataclasses import replace
+
+    from benchmarks.compare.analysis import summarise
+    from benchmarks.compare.cli import load_records
+    from benchmarks.compare.report import short_table
+    from benchmarks.compare.runs import run_specs
+
+    summary = json.loads((PUBLISHED_V1 / "summary.json").read_text())
+    readme = (ROOT / "README.md").read_text().split("<!-- v1-results -->", 1)[1]
+    block = readme.split("\n### ", 1)[0]
+    rows = [line for line in block.splitlines() if line.startswith("|")]
+    assert rows == short_table(summary).splitlines()
+    assert len(summary["code"]) == 1 and summary["runs_other_code"] == 0
+
+    args = compare.parse_args(["--replot", "--out", str(PUBLISHED_V1)])
+    specs = run_specs(args, must_exist=False)
+    records = load_records(specs, PUBLISHED_V1, data_only=True)
+    assert len(records) == len(specs) == summary["runs"] == 290
+    again = summarise(records, replace(args, bootstrap_reps=200))
+    assert [(g["agent"], g["input"], g["hyperparams"], g["seeds"]) for g in again["groups"]] == \
+        [(g["agent"], g["input"], g["hyperparams"], g["seeds"]) for g in summary["groups"]]
+    assert all(g["seeds"] == list(range(10)) for g in summary["groups"])
+
+    def values(e):
+        return round(e["iqm"], 12), [round(v, 12) for v in e["per_seed"]]
+
+    for mine, theirs in zip(again["groups"], summary["groups"]):
+        for c, cp in theirs["checkpoints"].items():
+            for kind in ("trailing", "auc"):
+                for metric, e in cp[kind].items():
+                    assert values(mine["checkpoints"][c][kind][metric]) == values(e), (mine["agent"], c, kind, metric)
+            for mode, ev in cp["eval"].items():
+                for metric in ("collision_rate", "utility"):
+                    assert values(mine["checkpoints"][c]["eval"][mode][metric]) == values(ev[metric])
+        for h, sp in theirs["speed"].items():
+            assert mine["speed"][h]["source"] == sp["source"]
+            for which in ("first_crossing", "sustained"):
+                got, want = mine["speed"][h][which], sp[which]
+                assert (got["reached"], got["median"]) == (want["reached"], want["median"]), (mine["agent"], h, which)
+
+
 def test_published_v1_records_of_fingerprint_version_1_still_replot(capsys):
     """The migration: records made before the fingerprint saw the model and the libraries (their ``code``
     holds the two packages only) load for ``--replot``, each counted as made by other code (a rerun would

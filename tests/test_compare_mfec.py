@@ -129,8 +129,8 @@ def test_the_cost_script_runs():
 def test_the_readmes_mfec_numbers_come_from_the_committed_records():
     """README, "Where MFEC stands": MFEC's 10 seeds in ``assets/data/compare-v1-rerun`` give the quoted
     IQMs (at steps 1,200, 9,600 and 50,000, frozen included), the censored learning speed, the seeds 0-3
-    that a first run of them gave too, and, against the correlation eSMC's 10 published seeds in
-    ``assets/data/compare-v1``, the paired utility differences and rliable's probability of improvement
+    that a first run of them gave too, and, against the correlation eSMC's 10 seeds of the same rerun,
+    the paired utility differences and rliable's probability of improvement
     (the intervals, bootstrapped, are not checked here)."""
     from benchmarks import compare
     from benchmarks.compare.analysis import summarise
@@ -146,7 +146,7 @@ def test_the_readmes_mfec_numbers_come_from_the_committed_records():
         assert len(records) == len(specs) == 10
         return summarise(records, replace(args, bootstrap_reps=200))["groups"][0]
 
-    mfec, esmc = group(data / "compare-v1-rerun", "mfec"), group(data / "compare-v1", "esmc")
+    mfec, esmc = group(data / "compare-v1-rerun", "mfec"), group(data / "compare-v1-rerun", "esmc")
     at = mfec["checkpoints"]
 
     def iqm(c, kind, key):

@@ -409,8 +409,13 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
         raise ValueError(f"jobs must be at least 1, got {jobs}")
     out = Path(out)
     runs = list(dict.fromkeys(runs))
-    todo = [r for r in runs if load_record(r, out, optional=optional(r) if optional else ()) is None]
-    bare = sum(1 for r in runs if r not in todo and optional and load_record(r, out) is None)
+    todo, bare = [], 0  # bare: complete runs whose optional files are absent
+    for r in runs:
+        roles = optional(r) if optional else ()
+        if load_record(r, out, optional=roles) is None:
+            todo.append(r)
+        elif any(not (out / "runs" / r.outputs()[k]).exists() for k in roles):
+            bare += 1
     print(f"{len(runs)} runs: {len(runs) - len(todo)} complete (skipped"
           + (f"; {bare} of them without their optional files" if bare else "") + f"), {len(todo)} to run, "
           f"{jobs} job(s), backend {backend}; output in {out}", flush=True)

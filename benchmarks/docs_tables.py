@@ -165,19 +165,21 @@ def _effect(e: dict[str, Any], f: str = ".4f") -> str:
 
 
 def weighting_section(path: Path, records: Records) -> list[str]:
-    """The weighting study: its default cell, then the effects of every factor level."""
+    """One weighting study (a ``weighting*`` folder): its default cell, then the effects of every factor level."""
     import numpy as np
 
     from benchmarks.paper.weighting import report
 
     r = _load(path)
-    runs = records.glob("weighting/runs/weighting__default__*.json")
+    name = path.parent.name
+    runs = records.glob(f"{name}/runs/weighting__default__*.json")
     env = "-"
-    if runs:  # the cell's env, from a run record of the default cell (weighting.json does not hold it)
+    if runs:  # the cell's env, from a run record of the default cell (an older weighting.json does not hold it)
         import ast
 
         config = _load(runs[0])["config"]
-        env = (ast.literal_eval(config) if isinstance(config, str) else config)["cell"]["env_id"]
+        cell = (ast.literal_eval(config) if isinstance(config, str) else config)["cell"]
+        env = cell["env_id"] + (f" on {cell['env_kwargs']['surface']}" if cell["env_kwargs"].get("surface") else "")
     d = _default_cell(r)
     m, e = d["metrics"], d["effects"]
     rows = []
@@ -207,14 +209,14 @@ def weighting_section(path: Path, records: Records) -> list[str]:
             f"[95 % interval]. Time to level: the first epoch from which the trailing "
             f"{r['level_window_min']:g}-minute collision rate stays at or below {r['level']:g}; a run that never "
             f"gets there counts as its length (a mean marked + is then a lower bound).", "",
-            "### The default cell", "",
+            f"#### The default cell of `{name}`", "",
             *table(["measure", "correlation", "Euclidean", "effect (correlation - Euclidean)",
                     "paired win rate (correlation lower)", "seeds with correlation lower"], rows), "",
-            "### Every factor level", "",
+            f"#### Every factor level of `{name}`", "",
             "One factor changed at a time; the default level's row repeats the default cell.", "",
             *factors, "",
             versions_line(r.get("versions")) + f" The runs were made by {len(r['codes'])} version(s) of the code.", "",
-            f"The table and figures again from the folder's {len(records.glob('weighting/runs/*.json'))} run records:", "",
+            f"The table and figures again from the folder's {len(records.glob(f'{name}/runs/*.json'))} run records:", "",
             "```bash", f"python -m benchmarks.paper weighting --replot --out {records.shown(path.parent)}", "```", ""]
 
 
@@ -273,9 +275,13 @@ def results_page(records: Records) -> str:
               "section per committed run.", ""]
     for p in paper:
         lines += paper_section(p, records)
-    weighting = records.root / "weighting" / "weighting.json"
-    if records.has(weighting):
-        lines += ["## When does the weighting help?", ""] + weighting_section(weighting, records)
+    weighting = records.glob("weighting/weighting.json") + records.glob("weighting-*/weighting.json")
+    if weighting:
+        lines += ["## When does the weighting help?", "",
+                  "Correlation-weighted against Euclidean matching, one factor at a time around a default cell. "
+                  "One section per committed study.", ""]
+    for p in weighting:
+        lines += [f"### `{p.parent.name}`", ""] + weighting_section(p, records)
     identify = identify_section(records.root / "identify", records)
     if identify:
         lines += ["## The drive against a real Robotino", ""] + identify

@@ -37,7 +37,7 @@ _RUN_FIELDS = ("env_id", "agent", "input", "hyperparams", "seed", "steps", "bin"
                "eval_steps", "history")
 
 
-def _name(agent, inp, hp, seed, steps, env="RobotinoBox-v1"):
+def _name(agent, inp, hp, seed, steps, env="RobotinoBox-v2"):
     return f"{env}__{agent}__{inp}__{hp}__seed{seed}__{steps}"
 
 
@@ -473,3 +473,17 @@ def test_learning_speed_comes_from_runs_whose_schedule_fits_the_horizon():
     md = results_markdown(s)
     assert "| dqn | plain | default | fitted, 0 updates, 0 target updates | 3/3, median 40 [40, 40] |" in md
     assert "3/3, 90 (schedule-bound)" in short_table(s)
+
+
+def test_a_folder_of_another_env_is_refused_with_the_setting_to_give(tmp_path):
+    """The default env is RobotinoBox-v2; going on in a folder of v1 runs without --env is refused before
+    any run starts, and the message names the stored env, so the user can give it."""
+    assert compare.parse_args([]).env_id == "RobotinoBox-v2"
+    out = tmp_path / "v1"
+    out.mkdir()
+    settings = {"settings": {"env_id": "RobotinoBox-v1", "window": 1200, "threshold": 0.05, "bin": 100}}
+    (out / "sweep.json").write_text(json.dumps(settings))
+    with pytest.raises(SystemExit, match="--env RobotinoBox-v1 there, RobotinoBox-v2 now"):
+        compare.main(["--out", str(out), "--agents", "random", "--seeds", "1", "--steps", "200", "--no-fitted",
+                      "--checkpoints", "100", "--no-progress"])
+    assert not (out / "runs").exists()

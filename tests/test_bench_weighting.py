@@ -89,7 +89,7 @@ def test_cells_build_the_envs_they_say():
 
 
 def test_plan_shares_the_default_cell_and_pairs_the_metrics():
-    args = W.WeightingArgs(seeds=3, minutes=1.0)
+    args = W.WeightingArgs(env_id=W.PUBLISHED_ENV, seeds=3, minutes=1.0)
     runs = W.plan(args)
     assert len(runs) == 20 * 2 * 3
     assert len({r.name for r in runs}) == len(runs)
@@ -113,7 +113,7 @@ def _fake(out: Path, args: W.WeightingArgs, bins: dict[tuple[str, str, int], lis
 
 def test_analysis_numbers_by_hand(tmp_path):
     # 20 minutes in one-minute bins of 120 epochs; two seeds; the default cell and distractors=8
-    args = W.WeightingArgs(seeds=2, minutes=20.0, factors=("distractors",), out=tmp_path, quick=True)
+    args = W.WeightingArgs(env_id=W.PUBLISHED_ENV, seeds=2, minutes=20.0, factors=("distractors",), out=tmp_path, quick=True)
     A = [0.04] * 20  # areas: 10 min 0.04, 20 min 0.04; under 0.05 from the first full window (epoch 1200)
     B = [0.10] * 10 + [0.02] * 10  # 0.10, 0.06; trailing mean 0.10 - 0.008 k <= 0.05 from k = 7: epoch 2040
     C = [0.05] * 20  # 0.05, 0.05; at the level counts: 1200
@@ -194,7 +194,7 @@ def test_agent_knobs_reach_the_agent(tmp_path):
 
 
 def test_analysis_refuses_missing_runs(tmp_path):
-    args = W.WeightingArgs(seeds=2, minutes=2.0, factors=("k",), out=tmp_path)
+    args = W.WeightingArgs(env_id=W.PUBLISHED_ENV, seeds=2, minutes=2.0, factors=("k",), out=tmp_path)
     with pytest.raises(FileNotFoundError, match="run them first"):
         W.analyse(args)
 
@@ -249,7 +249,7 @@ def test_published_study_is_complete_and_replots_to_its_table():
     x 2 metrics, 80 minutes; JSON records without the per-epoch CSVs), made by one code version, and
     ``--replot`` of them gives the committed ``weighting.json``, whose effects that page quotes."""
     committed = json.loads((PUBLISHED / "weighting.json").read_text())
-    args = W.WeightingArgs(seeds=10, out=PUBLISHED)
+    args = W.WeightingArgs(env_id=W.PUBLISHED_ENV, seeds=10, out=PUBLISHED)
     runs = W.plan(args)
     assert len(runs) == 400
     assert sorted(p.stem for p in (PUBLISHED / "runs").glob("*.json")) == sorted(r.name for r in runs)
@@ -319,20 +319,20 @@ def test_the_study_around_a_v2_floor_has_the_same_cells_on_that_floor(tmp_path):
     published study's; the command line puts each floor in its own folder and refuses a floor off v2."""
     base, factors = W.study("RobotinoBox-v2", "gray")
     assert base == W.Cell(env_id="RobotinoBox-v2", env_kwargs=(("surface", "gray"),))
-    assert {f: list(levels) for f, levels in factors.items() if f != "drive"} == {
+    assert {f: list(levels) for f, levels in factors.items() if f not in ("drive", "floor")} == {
         f: list(levels) for f, levels in W.FACTORS.items() if f != "drive"}
     assert factors["drive"] == {"v2": base, "v1": W.Cell(env_id="RobotinoBox-v1")}
-    cells = [c for f, levels in factors.items() for c in levels.values() if f != "drive"]
+    cells = [c for f, levels in factors.items() for c in levels.values() if f not in ("drive", "floor")]
     assert all(c.env_id == "RobotinoBox-v2" and ("surface", "gray") in c.env_kwargs for c in cells)
     assert factors["ir_noise"]["0"].env_kwargs == (("surface", "gray"), ("ir_noise", 0.0))
-    args = W.WeightingArgs(env_id="RobotinoBox-v2", surface="gray")
+    args = W.WeightingArgs(env_id="RobotinoBox-v2", surface="gray", factors=tuple(W.FACTORS))
     runs = W.plan(args)
-    published = W.plan(W.WeightingArgs())
+    published = W.plan(W.WeightingArgs(env_id=W.PUBLISHED_ENV))
     assert [r.name for r in runs] == [r.name.replace("drive=v0", "drive=v1") for r in published]
     assert W.study() == (W.DEFAULT, W.FACTORS) and W.DEFAULT.env_id == "RobotinoBox-v1"
     parsed, _ = cli.parse_weighting(["weighting", "--env", "RobotinoBox-v2", "--surface", "gray"])
     assert parsed.out == Path("results/weighting-RobotinoBox-v2-gray") and parsed.surface == "gray"
-    for bad in (["--surface", "gray"], ["--env", "RobotinoBox-v2", "--surface", "carpet"]):
+    for bad in (["--env", "RobotinoBox-v1", "--surface", "gray"], ["--env", "RobotinoBox-v2", "--surface", "carpet"]):
         with pytest.raises(SystemExit):
             cli.parse_weighting(["weighting", *bad])
 
@@ -348,3 +348,47 @@ def test_a_quick_study_on_a_v2_floor_runs_there(tmp_path):
     assert record["config"]["cell"]["env_kwargs"] == {"surface": "gray"}
     assert result["env_id"] == "RobotinoBox-v2" and result["surface"] == "gray"
     assert result["factors"]["distractors"]["0"]["default"] and result["factors"]["distractors"]["0"]["cell"] == "default"
+
+
+def test_v2s_floor_factor_is_the_default_cell_on_each_floor():
+    """RobotinoBox-v2's study has a floor factor, v1's has none (its published runs keep their names):
+    each level is the default cell on that floor, the study's own floor is the default cell itself
+    (shared, not run twice), and the env built for a level drives on that floor."""
+    assert "floor" not in W.FACTORS
+    base, factors = W.study("RobotinoBox-v2")
+    assert base == W.Cell(env_id="RobotinoBox-v2") and list(factors["floor"]) == ["gray", "green", "brown", "table"]
+    assert factors["floor"]["brown"] == base  # v2's default floor
+    assert factors["floor"]["table"] == W.Cell(env_id="RobotinoBox-v2", env_kwargs=(("surface", "table"),))
+    gray_base, gray = W.study("RobotinoBox-v2", "gray")
+    assert gray["floor"]["gray"] == gray_base and gray["floor"]["brown"].env_kwargs == (("surface", "brown"),)
+    runs = W.plan(W.WeightingArgs(env_id="RobotinoBox-v2", factors=("floor",), seeds=2, minutes=1.0))
+    assert sorted({r.key for r in runs}) == ["default", "floor=gray", "floor=green", "floor=table"]
+    assert len(runs) == 4 * 2 * 2
+    env = W.make_env(factors["floor"]["table"], 10)
+    try:
+        assert env.unwrapped.surface == "table"
+    finally:
+        env.close()
+    with pytest.raises(SystemExit):
+        cli.parse_weighting(["weighting", "--env", "RobotinoBox-v1", "--factors", "floor"])
+
+
+def test_defaults_are_v2s_and_a_replot_reads_the_folders_study(tmp_path):
+    """A new study runs on RobotinoBox-v2 with every one of its factors; ``--replot`` of a folder takes the
+    env, floor, factors and seeds from its weighting.json (the published v1 folder, whose config
+    predates the env field, from its default cell's run record), so no flag has to repeat them."""
+    args, _ = cli.parse_weighting(["weighting"])
+    assert args.env_id == "RobotinoBox-v2" and args.factors == tuple(W.study("RobotinoBox-v2")[1])
+    args, _ = cli.parse_weighting(["weighting", "--replot", "--out", str(PUBLISHED)])
+    assert (args.env_id, args.surface, args.factors, args.seeds) == (W.PUBLISHED_ENV, None, tuple(W.FACTORS), 10)
+    assert args.out == PUBLISHED
+    folder = tmp_path / "gray"
+    folder.mkdir()
+    (folder / "weighting.json").write_text(json.dumps({"config": {
+        "seeds": 3, "first_seed": 2, "minutes": 5.0, "factors": ["floor"], "level": 0.1,
+        "env_id": "RobotinoBox-v2", "surface": "gray"}}))
+    args, _ = cli.parse_weighting(["weighting", "--replot", "--out", str(folder)])
+    assert (args.env_id, args.surface, args.factors, args.seeds, args.first_seed, args.minutes, args.level) == \
+        ("RobotinoBox-v2", "gray", ("floor",), 3, 2, 5.0, 0.1)
+    args, _ = cli.parse_weighting(["weighting", "--replot", "--out", str(folder), "--seeds", "2"])
+    assert args.seeds == 2 and args.out == folder

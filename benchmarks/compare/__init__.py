@@ -1,5 +1,5 @@
 """eSMC against model-free episodic control, Stable-Baselines3 PPO and DQN (and a random policy) on
-RobotinoBox-v1, while learning.
+RobotinoBox-v2 (``--env``: another env; the published comparisons are on v2 and v1), while learning.
 
     python -m benchmarks.compare --quick                  # smoke run: 26 runs, 30-60 s on a 2-core x86_64
     python -m benchmarks.compare --jobs 2                 # the full comparison (all agents, 10 seeds, 50,000 steps)

@@ -136,7 +136,7 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
     args = replace(args, hyperparams=tuple(f"{a}={f}" for a, f in files.items()))
     import gymnasium as gym
 
-    import robotino_env  # noqa: F401  registers RobotinoBox-v0/v1
+    import robotino_env  # noqa: F401  registers RobotinoBox-v0, -v1 and -v2
 
     if args.env_id not in gym.registry:
         p.error(f"--env {args.env_id!r} is not a registered Gymnasium env (RobotinoBox: {', '.join(robotino_env.ENV_IDS)})")
@@ -260,8 +260,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 prev = json.loads(old.read_text()).get("settings", {})
             except ValueError:
                 prev = {}
-            if prev and any(prev.get(k) != settings[k] for k in ("window", "threshold", "bin", "env_id")):
-                raise SystemExit(f"{out} holds a comparison made with other settings ({old}); use another --out")
+            differ = [k for k in ("window", "threshold", "bin", "env_id") if prev and prev.get(k) != settings[k]]
+            if differ:
+                what = ", ".join(f"--{k.replace('_id', '').replace('_', '-')} {prev.get(k)} there, {settings[k]} now"
+                                 for k in differ)
+                raise SystemExit(f"{out} holds a comparison made with other settings ({old}: {what}); give those "
+                                 "to go on with it, or use another --out")
         write_json(old, {"settings": settings, "fields": list(ANALYSIS_FIELDS)})
         print(f"{len(specs)} runs of budgets {sorted({s.steps for s in specs})} in {out}")
         sweep.execute(specs, out, args.jobs, args.backend, args.address, args.progress,

@@ -104,9 +104,10 @@ def parse_weighting(argv: list[str]):
     p.add_argument("--first-seed", type=int, help="first seed (default 0)")
     p.add_argument("--minutes", type=float, help=f"simulated minutes per run (default {d.minutes:g}; quick "
                                                  f"{W.QUICK['minutes']:g})")
-    p.add_argument("--factors", nargs="+", choices=list(W.FACTORS), metavar="FACTOR",
-                   help=f"the factors to vary (default all: {', '.join(W.FACTORS)}; quick "
-                        f"{', '.join(W.QUICK_FACTORS)}, two levels each)")
+    every = list(dict.fromkeys([*W.FACTORS, *W.study("RobotinoBox-v2")[1]]))
+    p.add_argument("--factors", nargs="+", choices=every, metavar="FACTOR",
+                   help=f"the factors to vary (default all of the env's: {', '.join(W.FACTORS)}, and floor on "
+                        f"RobotinoBox-v2; quick {', '.join(W.QUICK_FACTORS)}, two levels each)")
     p.add_argument("--level", type=float, help=f"collision-rate level of the time-to-level measure (default {d.level:g})")
     p.add_argument("--env", dest="env_id", metavar="ID",
                    help=f"the study's env (default {d.env_id}, whose study is published); another env's or floor's "
@@ -124,8 +125,18 @@ def parse_weighting(argv: list[str]):
     ns = vars(p.parse_args(argv))
     given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in ns.items()
              if v is not None and k in ("seeds", "first_seed", "minutes", "factors", "level", "out", "env_id", "surface")}
-    args = replace(d, **{**(W.QUICK if ns["quick"] else {}), **given}, quick=ns["quick"])
+    if ns["replot"]:  # the study the folder holds, where the command line does not say otherwise
+        out = given.get("out") or (W.QUICK["out"] if ns["quick"] else d.out)
+        stored = W.stored_settings(out)
+        if stored:
+            given = {**stored, **given, "out": out}
+    quick = W.QUICK if ns["quick"] else {}
+    args = replace(d, **{**quick, **given, "factors": given.get("factors", quick.get("factors"))}, quick=ns["quick"])
     _check_env_id(p, args.env_id)
+    own = list(W.study(args.env_id, args.surface)[1])
+    if set(args.factors) - set(own):
+        p.error(f"--env {args.env_id} has no factor {', '.join(sorted(set(args.factors) - set(own)))}; its factors: "
+                f"{', '.join(own)}")
     if args.surface is not None:
         from robotino_env.drive import V2_SURFACES
 

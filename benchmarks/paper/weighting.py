@@ -1,10 +1,11 @@
 """When does the paper's weighting help? Correlation-weighted against Euclidean matching, one factor at a
-time around the v1 default (``python -m benchmarks.paper weighting``).
+time around a default cell (``python -m benchmarks.paper weighting``).
 
-Every cell is the default cell (RobotinoBox-v1, its default noise, the raw 16 channels, the agent's
-defaults k = 10, W = 100, H = 3) with one thing changed. That is the published study;
-``--env RobotinoBox-v2 --surface FLOOR`` builds the same cells around RobotinoBox-v2 on that floor
-(:func:`study`), each floor's runs in a folder of their own. Per cell and seed, a correlation run and a
+Every cell is the default cell (the env, RobotinoBox-v2 on its default floor unless ``--env`` and
+``--surface`` say otherwise, with its default noise, the raw 16 channels and the agent's defaults
+k = 10, W = 100, H = 3) with one thing changed (:func:`study`). The published studies are
+RobotinoBox-v1's, every factor (``study()``, ``assets/data/weighting``), and RobotinoBox-v2's floor
+factor (``assets/data/weighting-v2``). Per cell and seed, a correlation run and a
 Euclidean run learn online for ``--minutes`` (80 by default) from the same seeded reset, so the two are
 paired. Exact matching is left out: on any input with a continuous channel it never matches and runs
 on the momentum heuristic alone (Fig. 4; ``--fig4-input all3`` is the cell where it can match).
@@ -24,6 +25,9 @@ The factors (:data:`FACTORS`):
   robot's centre can reach grows 2.6 times; from the middle no wall is then within IR range: the long walls
   are 0.46 m from the sensors, beyond the 0.41 m range, where in the default box they are 0.28 m away).
 - ``drive``: the study's version against the one before (v1 against v0; v2 against v1).
+- ``floor`` (RobotinoBox-v2 only): the default cell on each of v2's recorded floors (gray and green
+  carpet, brown, table top), where the motor currents differ most: on the carpets a freely driving
+  motor draws 1.0-1.1 A, on the table 0.3 A (:data:`robotino_env.drive.V2_DEFAULT_SURFACE`).
 
 Measures (per run, from the env's utility terms): the collision rate (bumper epochs) and the mean motor
 current, binned per simulated minute; the area under each curve over the first 10, 20 and 80 minutes
@@ -43,6 +47,7 @@ cells with the largest effects).
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -58,7 +63,10 @@ from benchmarks.paper.config import STEPS_PER_MIN
 from benchmarks.paper.runs import learn, write_csv
 
 METRICS = ("correlation", "euclidean")
-DEFAULT_ENV = "RobotinoBox-v1"
+#: the env of the published study (``study()``, :data:`DEFAULT`, :data:`FACTORS`, ``assets/data/weighting``)
+PUBLISHED_ENV = "RobotinoBox-v1"
+#: the env a new study runs on unless ``--env`` says otherwise: the project's default
+DEFAULT_ENV = "RobotinoBox-v2"
 DEFAULT_ARENA = (1.5, 0.9)
 HORIZONS_MIN = (10.0, 20.0, 80.0)  # areas under the curves up to these minutes
 HEADLINE_MIN = 20.0  # the figure's effect: area of the collision curve over the first 20 minutes
@@ -70,7 +78,7 @@ LEVEL_WINDOW_MIN = 10.0
 class Cell:
     """What a cell changes from the default: env id and keyword arguments, input wrappers, agent knobs."""
 
-    env_id: str = DEFAULT_ENV
+    env_id: str = PUBLISHED_ENV
     env_kwargs: tuple[tuple[str, Any], ...] = ()
     distractors: int = 0
     ir_levels: int | None = None
@@ -86,7 +94,7 @@ _SQRT2 = math.sqrt(2.0)
 _OTHER_DRIVE = {"RobotinoBox-v2": "RobotinoBox-v1", "RobotinoBox-v1": "RobotinoBox-v0", "RobotinoBox-v0": "RobotinoBox-v1"}
 
 
-def study(env_id: str = DEFAULT_ENV, surface: str | None = None) -> tuple[Cell, dict[str, dict[str, Cell]]]:
+def study(env_id: str = PUBLISHED_ENV, surface: str | None = None) -> tuple[Cell, dict[str, dict[str, Cell]]]:
     """The study's default cell and factors around ``env_id`` on ``surface`` (RobotinoBox-v2's floor, or
     None): every cell is the default cell with one thing changed; the drive factor sets the version
     before (:data:`_OTHER_DRIVE`, on its own floor). ``study()`` is the published RobotinoBox-v1 study."""
@@ -113,6 +121,12 @@ def study(env_id: str = DEFAULT_ENV, surface: str | None = None) -> tuple[Cell, 
                   "2x area": cell((("arena_size", (round(1.5 * _SQRT2, 4), round(0.9 * _SQRT2, 4))),))},
         "drive": {version: base, other.rsplit("-", 1)[-1]: Cell(env_id=other)},
     }
+    if env_id == "RobotinoBox-v2":  # the floor factor: the same cell on each recorded floor
+        from robotino_env.drive import V2_DEFAULT_SURFACE, V2_SURFACES
+
+        own = surface or V2_DEFAULT_SURFACE
+        factors["floor"] = {f: base if f == own else Cell(env_id=env_id, env_kwargs=(("surface", f),))
+                            for f in V2_SURFACES}
     return base, factors
 
 
@@ -242,12 +256,16 @@ class WeightingArgs:
     seeds: int = 10
     first_seed: int = 0
     minutes: float = 80.0
-    factors: tuple[str, ...] = tuple(FACTORS)
+    factors: tuple[str, ...] | None = None  # None: every factor of the env's study
     level: float = LEVEL
     out: Path = Path("results/weighting")
     quick: bool = False
     env_id: str = DEFAULT_ENV
     surface: str | None = None  # RobotinoBox-v2's floor (None: its default, brown)
+
+    def __post_init__(self) -> None:
+        if self.factors is None:
+            self.factors = tuple(self.study[1])
 
     @property
     def study(self) -> tuple[Cell, dict[str, dict[str, Cell]]]:
@@ -414,7 +432,7 @@ def plot_effects(result: dict[str, Any], path: Path) -> Path:
     key = headline_key(result)
     rows = [(f, label, v) for f, levels in result["factors"].items() for label, v in levels.items() if not v["default"]]
     default = next((label, v) for levels in result["factors"].values() for label, v in levels.items() if v["default"])
-    version = result.get("env_id", DEFAULT_ENV).rsplit("-", 1)[-1] + (f" {result['surface']}" if result.get("surface") else "")
+    version = result.get("env_id", PUBLISHED_ENV).rsplit("-", 1)[-1] + (f" {result['surface']}" if result.get("surface") else "")
     rows.insert(0, ("default", f"{version}, raw input, k 10, W 100, H 3", default[1]))  # once, at the top
     fig, ax = plt.subplots(figsize=(7.5, 0.32 * len(rows) + 1.6))
     y = np.arange(len(rows))[::-1]
@@ -476,6 +494,30 @@ def plot_curves(result: dict[str, Any], path: Path, n: int = 4) -> Path:
     fig.suptitle(f"mean over {len(result['seeds'])} seeds, band 95 % t-interval", fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def stored_settings(out: Path) -> dict[str, Any]:
+    """What a folder's ``weighting.json`` says its study was (env, floor, factors, seeds, minutes, level),
+    for ``--replot``; ``{}`` where there is none. A record older than the env field was made on the
+    published study's env, which its default cell's run record confirms."""
+    out = Path(out)
+    try:
+        stored = json.loads((out / "weighting.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    config = stored.get("config") or {}
+    got = {k: config[k] for k in ("seeds", "first_seed", "minutes", "level") if config.get(k) is not None}
+    if config.get("factors"):
+        got["factors"] = tuple(config["factors"])
+    env_id = config.get("env_id") or stored.get("env_id")
+    if env_id is None:
+        for path in sorted((out / "runs").glob("weighting__default__*.json"))[:1]:
+            env_id = json.loads(path.read_text())["config"]["cell"]["env_id"]
+    got["env_id"] = env_id or PUBLISHED_ENV
+    surface = config.get("surface", stored.get("surface"))
+    if surface is not None:
+        got["surface"] = surface
+    return got
 
 
 def write_outputs(args: WeightingArgs, result: dict[str, Any]) -> list[Path]:

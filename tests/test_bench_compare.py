@@ -285,11 +285,12 @@ def test_update_counts_of_the_tables_match_sb3(algo, params, budget, checkpoints
     assert sb3_updates("esmc", {}, 100) is None
 
 
-def test_published_v1_data_is_complete():
-    """The README's ``--replot --out assets/data/compare-v1`` needs every run's record and curve in the
+@pytest.mark.parametrize("name", ["compare-v1", "compare-v1-rerun", "compare-v2"])
+def test_published_data_is_complete(name):
+    """``--replot --out assets/data/NAME`` needs every run's record and curve in the
     repository (without the model zips): as many records as the summary counts, each with its CSV,
     every seed of every row there."""
-    folder = Path(__file__).resolve().parents[1] / "assets" / "data" / "compare-v1"
+    folder = Path(__file__).resolve().parents[1] / "assets" / "data" / name
     summary = json.loads((folder / "summary.json").read_text())
     records = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
     assert len(records) == summary["runs"] > 0
@@ -301,15 +302,22 @@ def test_published_v1_data_is_complete():
     assert not list((folder / "runs").glob("*.zip"))
 
 
-#: The folder whose table the README publishes between its v1-results markers (docs/comparison.md includes it).
-PUBLISHED_V1 = ROOT / "assets" / "data" / "compare-v1-rerun"
+#: The published tables: the page, its markers and the folder whose committed records make it. The README
+#: shows v2's (docs/comparison.md includes it); docs/comparison.md holds v1's.
+PUBLISHED_TABLES = {
+    "v2": (ROOT / "README.md", "v2-results", ROOT / "assets" / "data" / "compare-v2", "RobotinoBox-v2"),
+    "v1": (ROOT / "docs" / "comparison.md", "v1-results", ROOT / "assets" / "data" / "compare-v1-rerun", "RobotinoBox-v1"),
+}
 
 
-def test_the_readmes_published_v1_table_comes_from_the_committed_records():
-    """README, between ``<!-- v1-results -->`` and ``<!-- /v1-results -->``: its table is ``short_table`` of
+@pytest.mark.parametrize("version", list(PUBLISHED_TABLES))
+def test_a_published_table_comes_from_the_committed_records(version):
+    """The page, between ``<!-- vN-results -->`` and ``<!-- /vN-results -->``: its table is ``short_table`` of
     the committed summary, every row, and nothing else; the summary is what the committed records give again (every IQM and per-seed
     value at every checkpoint, frozen evaluations included, and every learning-speed count and censored
-    median; the bootstrap intervals are not recomputed here), from one code version, all 10 seeds."""
+    median; the bootstrap intervals are not recomputed here), from one code version, all 10 seeds, on
+    the env the table names."""
+    page, marker, folder, env_id = PUBLISHED_TABLES[version]
     from dataclasses import replace
 
     from benchmarks.compare.analysis import summarise
@@ -317,16 +325,18 @@ def test_the_readmes_published_v1_table_comes_from_the_committed_records():
     from benchmarks.compare.report import short_table
     from benchmarks.compare.runs import run_specs
 
-    summary = json.loads((PUBLISHED_V1 / "summary.json").read_text())
-    readme = (ROOT / "README.md").read_text().split("<!-- v1-results -->\n", 1)[1]
-    block = readme.split("<!-- /v1-results -->", 1)[0]
+    summary = json.loads((folder / "summary.json").read_text())
+    text = page.read_text()
+    assert text.count(f"<!-- {marker} -->") == 1, (page, marker)
+    block = text.split(f"<!-- {marker} -->\n", 1)[1].split(f"<!-- /{marker} -->", 1)[0]
     rows = [line for line in block.splitlines() if line.startswith("|")]
     assert rows == short_table(summary).splitlines()
     assert len(summary["code"]) == 1 and summary["runs_other_code"] == 0
+    assert json.loads((folder / "sweep.json").read_text())["settings"]["env_id"] == env_id
 
-    args = compare.parse_args(["--replot", "--out", str(PUBLISHED_V1)])
+    args = compare.parse_args(["--replot", "--out", str(folder)])
     specs = run_specs(args, must_exist=False)
-    records = load_records(specs, PUBLISHED_V1, data_only=True)
+    records = load_records(specs, folder, data_only=True)
     assert len(records) == len(specs) == summary["runs"] == 290
     again = summarise(records, replace(args, bootstrap_reps=200))
     assert [(g["agent"], g["input"], g["hyperparams"], g["seeds"]) for g in again["groups"]] == \

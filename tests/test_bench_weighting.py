@@ -105,7 +105,7 @@ def _fake(out: Path, args: W.WeightingArgs, bins: dict[tuple[str, str, int], lis
     """Complete records with chosen collision bins (current bins = collision / 10)."""
     (out / "runs").mkdir(parents=True, exist_ok=True)
     for r in W.plan(args):
-        c = bins[(W.cell_key(r.cell), r.metric, r.seed)]
+        c = bins[(r.key or W.cell_key(r.cell), r.metric, r.seed)]
         rec = {"complete": True, "name": r.name, "config": r.config(), "code": {}, "wall_time_s": 1.0,
                "bins": {"collision": c, "motor_current": [x / 10 for x in c]}}
         (out / "runs" / f"{r.name}.json").write_text(json.dumps(rec))
@@ -158,6 +158,23 @@ def test_analysis_numbers_by_hand(tmp_path):
     assert "| 1/2: 1800+ / 2/2: 2040 | -240 [" in md
     assert "| 2/2: 1620 / 2/2: 1740 | -120 [-240, +0]; 0.75 |" in md  # and the paired win rate (sooner)
     assert "paired win rate (corr lower)" in md and "not rliable's (unpaired) probability of improvement" in md
+
+
+def test_floor_table_by_hand(tmp_path):
+    """v2's floor factor, two seeds of 20 minutes: every floor but the table has correlation A and Euclidean B
+    (as above), the table correlation C and Euclidean A; the table's columns are those areas and effects."""
+    args = W.WeightingArgs(env_id="RobotinoBox-v2", seeds=2, minutes=20.0, factors=("floor",), out=tmp_path)
+    A, B, C = [0.04] * 20, [0.10] * 10 + [0.02] * 10, [0.05] * 20
+    bins = {(key, m, s): (C if m == "correlation" else A) if key == "floor=table" else (A if m == "correlation" else B)
+            for key in ("default", "floor=gray", "floor=green", "floor=table") for m in W.METRICS for s in (0, 1)}
+    _fake(tmp_path, args, bins)
+    rows = W.floor_table(W.analyse(args, reps=500)).splitlines()
+    assert rows[0].startswith("| floor | current (A), first 20 min: corr / Eucl | collision, first 20 min: corr / Eucl |")
+    assert [r.split(" | ")[0] for r in rows[2:]] == ["| gray", "| green", "| brown (default)", "| table"]
+    assert rows[4] == ("| brown (default) | 0.0040 / 0.0060 | 0.0400 / 0.0600 | -0.0200 [-0.0200, -0.0200] | "
+                       "-0.0200 [-0.0200, -0.0200] | 1.00 [1.00, 1.00] | -0.0020 [-0.0020, -0.0020] | 2/2 / 2/2 |")
+    assert rows[5] == ("| table | 0.0050 / 0.0040 | 0.0500 / 0.0400 | +0.0100 [+0.0100, +0.0100] | "
+                       "+0.0100 [+0.0100, +0.0100] | 0.00 [0.00, 0.00] | +0.0010 [+0.0010, +0.0010] | 2/2 / 2/2 |")
 
 
 def test_curve_points_are_five_minute_means_by_hand():
@@ -392,3 +409,27 @@ def test_defaults_are_v2s_and_a_replot_reads_the_folders_study(tmp_path):
         ("RobotinoBox-v2", "gray", ("floor",), 3, 2, 5.0, 0.1)
     args, _ = cli.parse_weighting(["weighting", "--replot", "--out", str(folder), "--seeds", "2"])
     assert args.seeds == 2 and args.out == folder
+
+
+PUBLISHED_V2 = PUBLISHED.parent / "weighting-v2"
+
+
+def test_published_v2_floor_study_is_complete_and_replots_to_its_tables():
+    """docs/weighting.md's floor table: ``assets/data/weighting-v2`` holds every run of RobotinoBox-v2's floor
+    factor (4 floors x 10 seeds x 2 metrics, 80 minutes; JSON records only), made by one code version; its
+    ``--replot`` (env, floor and factors read from the folder) gives the committed ``weighting.json`` and
+    ``weighting.md``, and the page's block between its markers is ``floor_table`` of them."""
+    committed = json.loads((PUBLISHED_V2 / "weighting.json").read_text())
+    args, _ = cli.parse_weighting(["weighting", "--replot", "--out", str(PUBLISHED_V2)])
+    assert (args.env_id, args.surface, args.factors, args.seeds, args.minutes) == ("RobotinoBox-v2", None, ("floor",), 10, 80.0)
+    runs = W.plan(args)
+    assert len(runs) == 80
+    assert sorted(p.stem for p in (PUBLISHED_V2 / "runs").glob("*.json")) == sorted(r.name for r in runs)
+    assert not list((PUBLISHED_V2 / "runs").glob("*.csv"))
+    result = W.analyse(args)
+    assert len(result["codes"]) == 1 and result["seeds"] == committed["seeds"] == list(range(10))
+    _assert_close(json.loads(json.dumps(result["factors"], default=float)), committed["factors"])
+    assert W.report(result) == (PUBLISHED_V2 / "weighting.md").read_text()
+    page = (PUBLISHED.parents[2] / "docs" / "weighting.md").read_text()
+    block = page.split("<!-- weighting-v2-floors -->\n", 1)[1].split("<!-- /weighting-v2-floors -->", 1)[0]
+    assert [line for line in block.splitlines() if line.startswith("|")] == W.floor_table(committed).splitlines()

@@ -422,6 +422,34 @@ def report(result: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def floor_table(result: dict[str, Any]) -> str:
+    """RobotinoBox-v2's floor factor as a Markdown table: per floor the mean motor current and collision
+    rate over the whole run of each metric (the load the floor puts on the currents), the paired effects
+    on the collision area over the first 20 minutes and the whole run and on the current, the paired win
+    rate over the whole run, and the seeds that reached the time-to-level measure."""
+    levels = result["factors"]["floor"]
+    whole = f"{result['horizons_min'][-1]:g}"
+    early = f"{HEADLINE_MIN:g}" if HEADLINE_MIN in result["horizons_min"] else whole
+    header = ["floor", f"current (A), first {whole} min: corr / Eucl", f"collision, first {whole} min: corr / Eucl",
+              f"effect, collision {early} min", f"effect, collision {whole} min",
+              f"paired win rate, collision {whole} min", f"effect, current {whole} min (A)",
+              "reached a sustained collision rate of "f"{result['level']:g}: corr / Eucl"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for label, v in levels.items():
+        m, e = v["metrics"], v["effects"]
+
+        def both(q: str) -> str:
+            return " / ".join(f"{np.mean(m[name]['areas'][q][whole]):.4f}" for name in METRICS)
+
+        w = e[f"collision_auc{whole}"]
+        reached = " / ".join(f"{sum(m[name]['reached_level'])}/{len(m[name]['reached_level'])}" for name in METRICS)
+        lines.append("| " + " | ".join([label + (" (default)" if v["default"] else ""), both("motor_current"),
+                                        both("collision"), _fmt(e[f"collision_auc{early}"]), _fmt(w),
+                                        f"{w['p_improvement']:.2f} [{w['p_low']:.2f}, {w['p_high']:.2f}]",
+                                        _fmt(e[f"motor_current_auc{whole}"]), reached]) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def plot_effects(result: dict[str, Any], path: Path) -> Path:
     """One row per factor level: the headline effect with its interval; the default level marked."""
     import matplotlib

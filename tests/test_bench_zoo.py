@@ -1,5 +1,5 @@
 """RL Baselines3 Zoo interoperability: the Zoo's own trainer reads benchmarks/hyperparams/ppo.yml and
-trains on RobotinoBox-v1 (a few hundred steps), and saves a model that loads and acts."""
+trains on RobotinoBox-v2 (a few hundred steps), and saves a model that loads and acts."""
 
 import os
 import subprocess
@@ -20,7 +20,7 @@ def test_rl_zoo_trains_ppo_on_robotino_box_v1(tmp_path):
     end, so the Zoo logs episode statistics; its EvalCallback evaluates on episodes of their own length;
     the seed comes from the command line."""
     logs = tmp_path / "logs"
-    argv = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "RobotinoBox-v1", "--gym-packages",
+    argv = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "RobotinoBox-v2", "--gym-packages",
             "robotino_env", "-conf", str(ROOT / "benchmarks" / "hyperparams" / "ppo.yml"), "-n", "512",
             "--seed", "3", "--env-kwargs", "max_episode_steps:32", "--eval-env-kwargs", "max_episode_steps:16",
             "--eval-freq", "256", "--eval-episodes", "2", "-f", str(logs)]
@@ -29,10 +29,10 @@ def test_rl_zoo_trains_ppo_on_robotino_box_v1(tmp_path):
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert "ep_rew_mean" in run.stdout and "ep_len_mean" in run.stdout, run.stdout[-3000:]  # episode statistics
     assert "Eval num_timesteps=256, episode_reward=" in run.stdout, run.stdout[-3000:]
-    (model,) = (logs / "ppo").glob("RobotinoBox-v1_*/RobotinoBox-v1.zip")
-    config = (model.parent / "RobotinoBox-v1" / "config.yml").read_text()
+    (model,) = (logs / "ppo").glob("RobotinoBox-v2_*/RobotinoBox-v2.zip")
+    config = (model.parent / "RobotinoBox-v2" / "config.yml").read_text()
     assert "n_steps" in config and "32" in config  # the tuned block of our file, not the Zoo's defaults
-    args = (model.parent / "RobotinoBox-v1" / "args.yml").read_text()
+    args = (model.parent / "RobotinoBox-v2" / "args.yml").read_text()
     assert "- - seed\n    - 3\n" in args, args  # (the Zoo writes its arguments as an OrderedDict's items)
     evals = np.load(model.parent / "evaluations.npz")
     assert evals["timesteps"].tolist() == [256, 512] and evals["ep_lengths"].tolist() == [[16, 16], [16, 16]]
@@ -44,7 +44,7 @@ def test_rl_zoo_trains_ppo_on_robotino_box_v1(tmp_path):
 
     agent = PPO.load(model, device="cpu")
     assert agent.num_timesteps >= 512
-    env = gym.make("RobotinoBox-v1")
+    env = gym.make("RobotinoBox-v2")
     obs, _ = env.reset(seed=0)
     action, _ = agent.predict(obs, deterministic=True)
     assert env.action_space.contains(int(action))

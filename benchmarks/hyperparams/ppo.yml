@@ -2,7 +2,7 @@
 # `python -m benchmarks.compare --hp-sets default` uses the `default` block alone;
 # `--hp-sets zoo` uses `default` updated by the block of the env (RobotinoBox-v0, -v1, -v2).
 # The env blocks are whole RL Zoo blocks (policy, n_timesteps), so the Zoo's own trainer reads them:
-#   python -m rl_zoo3.train --algo ppo --env RobotinoBox-v1 --gym-packages robotino_env -conf benchmarks/hyperparams/ppo.yml
+#   python -m rl_zoo3.train --algo ppo --env RobotinoBox-v2 --gym-packages robotino_env -conf benchmarks/hyperparams/ppo.yml
 # benchmarks.compare ignores n_timesteps: its budget comes from `--steps`, every step of every one of
 # the n_envs parallel envs counted. No observation normalisation (as the Zoo's CartPole).
 

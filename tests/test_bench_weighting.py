@@ -433,3 +433,30 @@ def test_published_v2_floor_study_is_complete_and_replots_to_its_tables():
     page = (PUBLISHED.parents[2] / "docs" / "weighting.md").read_text()
     block = page.split("<!-- weighting-v2-floors -->\n", 1)[1].split("<!-- /weighting-v2-floors -->", 1)[0]
     assert [line for line in block.splitlines() if line.startswith("|")] == W.floor_table(committed).splitlines()
+
+
+def test_replot_finds_a_floors_folder_and_a_run_never_overwrites_another_study(tmp_path, monkeypatch):
+    """Without --out, --replot looks where the run went (<out>-<ID>[-<floor>] for another env or floor) and
+    takes that folder's study, a quick one included; a run in a folder holding another env's or floor's
+    study is refused before anything runs (run names carry no env, so it would overwrite them); factors
+    the env's study does not have are refused, in WeightingArgs too."""
+    monkeypatch.chdir(tmp_path)
+
+    def store(folder, **config):
+        Path(folder).mkdir(parents=True)
+        (Path(folder) / "weighting.json").write_text(json.dumps({"config": config}))
+
+    store("results/weighting-RobotinoBox-v2-gray", env_id="RobotinoBox-v2", surface="gray", factors=["k"], seeds=3)
+    args, _ = cli.parse_weighting(["weighting", "--surface", "gray", "--replot"])
+    assert (args.out, args.factors, args.seeds) == (Path("results/weighting-RobotinoBox-v2-gray"), ("k",), 3)
+    store("results/weighting-quick", env_id="RobotinoBox-v2", surface=None, quick=True, seeds=2, minutes=1.0,
+          factors=list(W.QUICK_FACTORS))
+    args, _ = cli.parse_weighting(["weighting", "--replot", "--out", "results/weighting-quick"])
+    assert args.quick and len(W.plan(args)) == 3 * 2 * 2  # the quick study's two levels a factor, not all of them
+    store("results/weighting", env_id="RobotinoBox-v1", seeds=10, factors=list(W.FACTORS))
+    args, _ = cli.parse_weighting(["weighting", "--seeds", "2", "--minutes", "0.1", "--no-progress"])
+    with pytest.raises(SystemExit, match="holds the study of --env RobotinoBox-v1 --out results/weighting"):
+        W.main(args, progress=False)
+    assert not Path("results/weighting/runs").exists()
+    with pytest.raises(ValueError, match="RobotinoBox-v1 has no factor floor"):
+        W.WeightingArgs(env_id="RobotinoBox-v1", factors=("floor",))

@@ -14,7 +14,7 @@ pytest.importorskip("rl_zoo3", reason="the RL Zoo check needs the zoo extra")
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_rl_zoo_trains_ppo_on_robotino_box_v1(tmp_path):
+def test_rl_zoo_trains_ppo_on_robotino_box_v2(tmp_path):
     """The Zoo command of docs/comparison.md, at a tiny size: a training-only time limit (``--env-kwargs
     max_episode_steps``; RobotinoBox's own is 9,600 epochs, which no short run reaches) makes episodes
     end, so the Zoo logs episode statistics; its EvalCallback evaluates on episodes of their own length;

@@ -31,7 +31,7 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     d = CompareArgs()
     p.add_argument("--env", dest="env_id", metavar="ID",
-                   help=f"the env (default {d.env_id}; RobotinoBox-v0 = the first release's drive)")
+                   help=f"the env (default {d.env_id}; RobotinoBox-v1: the first published comparison's, RobotinoBox-v0: the first release's drive)")
     p.add_argument("--env-kwargs", metavar="JSON", help='keywords for gymnasium.make, e.g. \'{"arena_size": [3.0, 1.8]}\'')
     p.add_argument("--agents", nargs="+", help=f"any of {', '.join(AGENTS)} (default: all)")
     p.add_argument("--steps", type=int, help=f"env steps per run (default {d.steps:,}; quick {QUICK['steps']})")

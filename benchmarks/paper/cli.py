@@ -110,8 +110,9 @@ def parse_weighting(argv: list[str]):
                         f"RobotinoBox-v2; quick {', '.join(W.QUICK_FACTORS)}, two levels each)")
     p.add_argument("--level", type=float, help=f"collision-rate level of the time-to-level measure (default {d.level:g})")
     p.add_argument("--env", dest="env_id", metavar="ID",
-                   help=f"the study's env (default {d.env_id}, whose study is published); another env's or floor's "
-                        "runs go to <out>-<ID>[-<floor>] unless --out is given")
+                   help=f"the study's env (default {d.env_id}; published: RobotinoBox-v1's every factor, "
+                        "RobotinoBox-v2's floor factor); another env's or floor's runs go to <out>-<ID>[-<floor>] "
+                        "unless --out is given; --replot takes the folder's")
     p.add_argument("--surface", metavar="FLOOR", help="RobotinoBox-v2's floor for every cell (gray, green, brown, "
                                                       "table; default brown)")
     p.add_argument("--jobs", type=int, default=1, help="runs at a time, one core each (default 1)")
@@ -125,26 +126,27 @@ def parse_weighting(argv: list[str]):
     ns = vars(p.parse_args(argv))
     given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in ns.items()
              if v is not None and k in ("seeds", "first_seed", "minutes", "factors", "level", "out", "env_id", "surface")}
+    if "out" not in given:  # another env's or floor's study goes to a folder of its own
+        env_id, surface = given.get("env_id", d.env_id), given.get("surface")
+        out = W.QUICK["out"] if ns["quick"] else d.out
+        if (env_id, surface) != (d.env_id, d.surface):
+            out = Path(f"{out}-{env_id}" + (f"-{surface}" if surface else ""))
+        given["out"] = out
     if ns["replot"]:  # the study the folder holds, where the command line does not say otherwise
-        out = given.get("out") or (W.QUICK["out"] if ns["quick"] else d.out)
-        stored = W.stored_settings(out)
-        if stored:
-            given = {**stored, **given, "out": out}
-    quick = W.QUICK if ns["quick"] else {}
-    args = replace(d, **{**quick, **given, "factors": given.get("factors", quick.get("factors"))}, quick=ns["quick"])
-    _check_env_id(p, args.env_id)
-    own = list(W.study(args.env_id, args.surface)[1])
-    if set(args.factors) - set(own):
-        p.error(f"--env {args.env_id} has no factor {', '.join(sorted(set(args.factors) - set(own)))}; its factors: "
-                f"{', '.join(own)}")
+        given = {**W.stored_settings(given["out"]), **given}
+    quick = W.QUICK if ns["quick"] or given.get("quick") else {}
+    given.pop("quick", None)
+    _check_env_id(p, given.get("env_id", d.env_id))
+    try:  # WeightingArgs refuses factors the env's study does not have
+        args = replace(d, **{**quick, **given, "factors": given.get("factors", quick.get("factors"))}, quick=bool(quick))
+    except ValueError as err:
+        p.error(f"--factors: {err}")
     if args.surface is not None:
         from robotino_env.drive import V2_SURFACES
 
         if args.env_id != "RobotinoBox-v2" or args.surface not in V2_SURFACES:
             p.error(f"--surface is RobotinoBox-v2's floor, one of {', '.join(V2_SURFACES)}; got --env {args.env_id} "
                     f"--surface {args.surface}")
-    if (args.env_id, args.surface) != (d.env_id, d.surface) and "out" not in given:
-        args = replace(args, out=Path(f"{args.out}-{args.env_id}" + (f"-{args.surface}" if args.surface else "")))
     if args.first_seed < 0:
         p.error("--first-seed must be at least 0")
     if args.seeds < 2:

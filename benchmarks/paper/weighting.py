@@ -26,8 +26,8 @@ The factors (:data:`FACTORS`):
   are 0.46 m from the sensors, beyond the 0.41 m range, where in the default box they are 0.28 m away).
 - ``drive``: the study's version against the one before (v1 against v0; v2 against v1).
 - ``floor`` (RobotinoBox-v2 only): the default cell on each of v2's recorded floors (gray and green
-  carpet, brown, table top), where the motor currents differ most: on the carpets a freely driving
-  motor draws 1.0-1.1 A, on the table 0.3 A (:data:`robotino_env.drive.V2_DEFAULT_SURFACE`).
+  carpet, brown, table top; :data:`robotino_env.drive.V2_SURFACES`), where the motor currents differ
+  most: on the carpets a freely driving motor draws 1.0-1.1 A, on the table 0.3 A.
 
 Measures (per run, from the env's utility terms): the collision rate (bumper epochs) and the mean motor
 current, binned per simulated minute; the area under each curve over the first 10, 20 and 80 minutes
@@ -47,6 +47,7 @@ cells with the largest effects).
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 import time
@@ -264,8 +265,12 @@ class WeightingArgs:
     surface: str | None = None  # RobotinoBox-v2's floor (None: its default, brown)
 
     def __post_init__(self) -> None:
+        own = self.study[1]
         if self.factors is None:
-            self.factors = tuple(self.study[1])
+            self.factors = tuple(own)
+        unknown = [f for f in self.factors if f not in own]
+        if unknown:
+            raise ValueError(f"{self.env_id} has no factor {', '.join(unknown)}; its factors: {', '.join(own)}")
 
     @property
     def study(self) -> tuple[Cell, dict[str, dict[str, Cell]]]:
@@ -534,13 +539,14 @@ def stored_settings(out: Path) -> dict[str, Any]:
     except (OSError, ValueError):
         return {}
     config = stored.get("config") or {}
-    got = {k: config[k] for k in ("seeds", "first_seed", "minutes", "level") if config.get(k) is not None}
+    got = {k: config[k] for k in ("seeds", "first_seed", "minutes", "level", "quick") if config.get(k) is not None}
     if config.get("factors"):
         got["factors"] = tuple(config["factors"])
     env_id = config.get("env_id") or stored.get("env_id")
     if env_id is None:
         for path in sorted((out / "runs").glob("weighting__default__*.json"))[:1]:
-            env_id = json.loads(path.read_text())["config"]["cell"]["env_id"]
+            config = json.loads(path.read_text())["config"]
+            env_id = (ast.literal_eval(config) if isinstance(config, str) else config)["cell"]["env_id"]
     got["env_id"] = env_id or PUBLISHED_ENV
     surface = config.get("surface", stored.get("surface"))
     if surface is not None:
@@ -560,6 +566,11 @@ def main(args: WeightingArgs, jobs: int = 1, progress: bool = True, backend: str
          runtime_env: dict[str, Any] | None = None, replot: bool = False) -> dict[str, Any]:
     timing = {}
     if not replot:
+        stored = stored_settings(args.out)  # run names carry no env: never rerun another study's cells in place
+        if stored and (stored["env_id"], stored.get("surface")) != (args.env_id, args.surface):
+            raise SystemExit(f"{args.out} holds the study of --env {stored['env_id']}"
+                             + (f" --surface {stored['surface']}" if stored.get("surface") else "")
+                             + f" --out {args.out}: give those to go on with it, or use another --out")
         runs = plan(args)
         t0 = time.perf_counter()
         sweep.execute(runs, Path(args.out), jobs, backend, address, progress, runtime_env=runtime_env,

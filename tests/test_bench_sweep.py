@@ -282,9 +282,10 @@ if __name__ == "__main__":
 """
 
 
-def _interrupt_pool_sweep(tmp_path, signals: int):
+def _interrupt_pool_sweep(tmp_path, signals: int, sig: str = "SIGINT"):
     """A process-pool sweep of 6 runs, 2 at a time, in a process group of its own; once run 0 has ended
-    and two long runs are running, SIGINT to the whole group (as a terminal's Ctrl-C), ``signals`` times."""
+    and two long runs are running, SIGINT to the whole group (as a terminal's Ctrl-C), ``signals`` times,
+    or another signal to the driver alone (as ``kill PID``)."""
     import signal
     import subprocess
     import time
@@ -302,7 +303,10 @@ def _interrupt_pool_sweep(tmp_path, signals: int):
     time.sleep(0.5)
     workers = {int(p.read_text()) for p in runs.glob("*.started")}
     for _ in range(signals):
-        os.killpg(proc.pid, signal.SIGINT)
+        if sig == "SIGINT":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            os.kill(proc.pid, getattr(signal, sig))
         time.sleep(0.2)
     t0 = time.monotonic()
     try:
@@ -321,15 +325,16 @@ def _alive(pid: int) -> bool:
     return True
 
 
-@pytest.mark.parametrize("signals", [1, 2])
-def test_ctrl_c_stops_a_process_pool_sweep_and_it_resumes(tmp_path, signals):
-    """Ctrl-C (once, or twice) cancels the queued runs and ends the running ones within seconds; the records
-    on disk stay valid and the same command reruns exactly the runs that had not finished."""
+@pytest.mark.parametrize("signals, sig", [(1, "SIGINT"), (2, "SIGINT"), (1, "SIGTERM"), (2, "SIGTERM"), (1, "SIGHUP")])
+def test_ctrl_c_stops_a_process_pool_sweep_and_it_resumes(tmp_path, signals, sig):
+    """Ctrl-C (once, or twice), or SIGTERM or SIGHUP to the driver alone, cancels the queued runs and ends the
+    running ones within seconds; the records on disk stay valid and the same command reruns exactly the
+    runs that had not finished."""
     import importlib
     import time
 
-    out, code, err, took, workers = _interrupt_pool_sweep(tmp_path, signals)
-    assert code != 0 and "interrupted (Ctrl-C)" in err and "resumes" in err, err[-2000:]
+    out, code, err, took, workers = _interrupt_pool_sweep(tmp_path, signals, sig)
+    assert code != 0 and "interrupted (Ctrl-C or a stop signal)" in err and "resumes" in err, err[-2000:]
     runs = out / "runs"
     started = sorted(p.stem for p in runs.glob("*.started"))
     assert started == ["sleep0", "sleep1", "sleep2"]  # no queued run started after the Ctrl-C

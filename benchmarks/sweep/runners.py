@@ -1,9 +1,9 @@
 """The backends that execute the runs (:func:`execute`), and the resume's skip of complete runs:
 
 - ``"process"`` (the default): ``jobs`` runs at a time in spawned processes (one BLAS thread each),
-  or inline for ``jobs=1``; each run writes its files into ``<out>/runs`` itself. Ctrl-C cancels the
-  queued runs and ends the running ones (the workers ignore SIGINT; the driver sends them SIGTERM);
-  every record stays valid, so the same command resumes.
+  or inline for ``jobs=1``; each run writes its files into ``<out>/runs`` itself. Ctrl-C (and a
+  SIGTERM or SIGHUP to the driver) cancels the queued runs and ends the running ones (the workers
+  ignore SIGINT; the driver sends them SIGTERM); every record stays valid, so the same command resumes.
 - ``"ray"`` (``pip install "robotino-esmc[cluster]"``): each run is a Ray task with one CPU (its
   progress reported to a small actor, from which the driver draws a bar per running run), on a
   local Ray of ``jobs`` CPUs or, with ``address``, on an existing cluster. A task runs in a temporary
@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import os
@@ -76,24 +77,53 @@ def execute(runs: Sequence[Run], out: Path, jobs: int = 1, backend: str = "proce
     spent: dict[str, float] = {}
     failures: list[tuple[str, BaseException]] = []
     phases = sorted({getattr(r, "phase", 0) for r in todo})
-    for phase in phases:
-        batch = [r for r in todo if getattr(r, "phase", 0) == phase]
-        failed = {name for name, _ in failures}
-        blocked = [r for r in batch if set(getattr(r, "depends_on", lambda: [])()) & failed]
-        for r in blocked:
-            failures.append((r.name, RuntimeError("a run it depends on failed")))
-        batch = [r for r in batch if r not in blocked]
-        t0 = time.perf_counter()
-        report = _reporter(failures, describe)
-        if backend == "ray":
-            _execute_ray(batch, out, jobs, progress, report, RayCluster(address, retries, runtime_env))
-        else:
-            _execute_pool(batch, out, jobs, progress, report)
-        spent[f"phase{phase}"] = time.perf_counter() - t0
+    with _stop_signals_as_ctrl_c():
+        for phase in phases:
+            batch = [r for r in todo if getattr(r, "phase", 0) == phase]
+            failed = {name for name, _ in failures}
+            blocked = [r for r in batch if set(getattr(r, "depends_on", lambda: [])()) & failed]
+            for r in blocked:
+                failures.append((r.name, RuntimeError("a run it depends on failed")))
+            batch = [r for r in batch if r not in blocked]
+            t0 = time.perf_counter()
+            report = _reporter(failures, describe)
+            if backend == "ray":
+                _execute_ray(batch, out, jobs, progress, report, RayCluster(address, retries, runtime_env))
+            else:
+                _execute_pool(batch, out, jobs, progress, report)
+            spent[f"phase{phase}"] = time.perf_counter() - t0
     if failures:
         raise SystemExit(f"{len(failures)} run(s) failed: {', '.join(n for n, _ in failures)}; the complete ones "
                          "are saved and are skipped on a rerun")
     return spent
+
+
+@contextlib.contextmanager
+def _stop_signals_as_ctrl_c():
+    """SIGTERM and SIGHUP (``kill``, a closed terminal, a batch system ending a job) take Ctrl-C's path while
+    the runs go: the queued runs are cancelled, the running ones ended, every record on disk stays valid
+    and the same command resumes. Without it a SIGTERM ends the driver at once and leaves the pool's
+    workers running on. A signal that is ignored (``nohup``'s SIGHUP) stays ignored; off the main
+    thread, where Python cannot install handlers, nothing changes."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def as_ctrl_c(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = {}
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
+            previous[sig] = signal.signal(sig, as_ctrl_c)
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 #: what a backend calls for each finished run: (run, its record or None, the error or None)
@@ -179,13 +209,13 @@ def _execute_pool(batch: list[Run], out: Path, jobs: int, progress: bool, report
 
 
 def _stop_pool(pool: ProcessPoolExecutor, pids) -> None:
-    """Ctrl-C on the process pool: drop the queued runs, end the running ones (SIGTERM, then SIGKILL after
-    5 s), without waiting for anything else. A second Ctrl-C meanwhile is ignored, so it cannot leave the
+    """Ctrl-C (or SIGTERM, SIGHUP) on the process pool: drop the queued runs, end the running ones (SIGTERM,
+    then SIGKILL after 5 s), without waiting for anything else. A second Ctrl-C or SIGTERM meanwhile is ignored, so it cannot leave the
     driver hanging half-way; the runs' files are written atomically, their record last, so every record
     on disk stays valid and the ended runs simply rerun on a resume."""
     import signal
 
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         pool.shutdown(wait=False, cancel_futures=True)
         alive = [p for p in pids[:] if p > 0]
@@ -203,7 +233,8 @@ def _stop_pool(pool: ProcessPoolExecutor, pids) -> None:
             if not alive:
                 break
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _running(pid: int) -> bool:
@@ -225,7 +256,7 @@ def _running(pid: int) -> bool:
 
 
 def _interrupted(out: Path, finished: int) -> None:
-    raise SystemExit(f"interrupted (Ctrl-C): {finished} run(s) of this phase finished and saved, the rest "
+    raise SystemExit(f"interrupted (Ctrl-C or a stop signal): {finished} run(s) of this phase finished and saved, the rest "
                      f"cancelled or ended; every record in {Path(out) / 'runs'} is valid, so the same command "
                      "resumes where it stopped")
 

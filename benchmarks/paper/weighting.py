@@ -465,7 +465,11 @@ def plot_effects(result: dict[str, Any], path: Path) -> Path:
     key = headline_key(result)
     rows = [(f, label, v) for f, levels in result["factors"].items() for label, v in levels.items() if not v["default"]]
     default = next((label, v) for levels in result["factors"].values() for label, v in levels.items() if v["default"])
-    version = result.get("env_id", PUBLISHED_ENV).rsplit("-", 1)[-1] + (f" {result['surface']}" if result.get("surface") else "")
+    env_id = result.get("env_id", PUBLISHED_ENV)
+    floor = result.get("surface")
+    if not floor and "floor" in result["factors"]:  # the floor the default cell drives on
+        floor = next(label for label, v in result["factors"]["floor"].items() if v["default"])
+    version = env_id.rsplit("-", 1)[-1] + (f" {floor}" if floor else "")
     rows.insert(0, ("default", f"{version}, raw input, k 10, W 100, H 3", default[1]))  # once, at the top
     fig, ax = plt.subplots(figsize=(7.5, 0.32 * len(rows) + 1.6))
     y = np.arange(len(rows))[::-1]

@@ -497,3 +497,40 @@ def test_a_folder_of_another_env_is_refused_with_the_setting_to_give(tmp_path):
         compare.main(["--out", str(out), "--agents", "random", "--seeds", "1", "--steps", "200", "--no-fitted",
                       "--checkpoints", "100", "--no-progress"])
     assert not (out / "runs").exists()
+
+
+def test_the_readmes_words_on_the_v2_table_are_its_records():
+    """The README's sentences under the v2 table quote the committed summaries (v2's and v1's): each
+    number, formatted as the page shows it, is in the page."""
+    def group(summary, agent, inp="plain", hp="paper"):
+        return next(g for g in summary["groups"] if (g["agent"], g["input"], g["hyperparams"]) == (agent, inp, hp))
+
+    def iqm(g, c, kind, metric, f=".3f", interval=False):
+        e = g["checkpoints"][c][kind][metric]
+        return f"{e['iqm']:{f}}" + (f" [{e['low']:{f}}, {e['high']:{f}}]" if interval else "")
+
+    v2 = json.loads((ROOT / "assets" / "data" / "compare-v2" / "summary.json").read_text())
+    v1 = json.loads((ROOT / "assets" / "data" / "compare-v1-rerun" / "summary.json").read_text())
+    text = " ".join((ROOT / "README.md").read_text().split())
+    esmc, eucl = group(v2, "esmc"), group(v2, "esmc-euclidean")
+    sustained = [g["speed"]["9600"]["sustained"]["reached"] for g in (esmc, eucl)]
+    assert f"on {sustained[0]} and {sustained[1]} of 10 seeds" in text
+    others = [g for g in v2["groups"] if g["agent"] in ("ppo", "dqn", "mfec")]
+    assert all(g["speed"]["9600"]["sustained"]["reached"] == 10 for g in others)
+    assert f"collide {iqm(esmc, '50000', 'trailing', 'collision_rate')}-{iqm(eucl, '50000', 'trailing', 'collision_rate')}" in text
+    base = sorted(float(iqm(g, "50000", "trailing", "collision_rate")) for g in others if g["agent"] != "mfec")
+    assert f"the baselines {base[0]:.3f}-{base[-1]:.3f}" in text
+    best = max(v2["groups"], key=lambda g: g["checkpoints"]["50000"]["trailing"]["utility"]["iqm"])
+    assert (best["agent"], best["input"]) == ("ppo", "stack")
+    assert (f"({iqm(best, '50000', 'trailing', 'utility')} against the eSMC's "
+            f"{iqm(esmc, '50000', 'trailing', 'utility')} / {iqm(eucl, '50000', 'trailing', 'utility')})") in text
+    assert f"the eSMC ({iqm(esmc, '1200', 'trailing', 'collision_rate', interval=True)}, correlation)" in text
+    assert f"PPO-zoo on the stack is at {iqm(group(v2, 'ppo', 'stack', 'zoo'), '1200', 'trailing', 'collision_rate', interval=True)}" in text
+    assert f"the random policy at {iqm(group(v2, 'random', hp='none'), '1200', 'trailing', 'collision_rate')}" in text
+    v1_early = sorted(iqm(group(v1, a), "1200", "trailing", "collision_rate") for a in ("esmc", "esmc-euclidean"))
+    assert f"({v1_early[0]}-{v1_early[1]} against random's {iqm(group(v1, 'random', hp='none'), '1200', 'trailing', 'collision_rate')})" in text
+    assert f"The eSMC draws {iqm(esmc, '50000', 'trailing', 'motor_current', '.2f')} A at 50,000 steps, " \
+           f"{iqm(group(v1, 'esmc'), '50000', 'trailing', 'motor_current', '.2f')} A on v1" in text
+    assert f"the eSMC's is {iqm(esmc, '50000', 'trailing', 'utility')} (v1 {iqm(group(v1, 'esmc'), '50000', 'trailing', 'utility')})" in text
+    rnd = [iqm(group(s, "random", hp="none"), "50000", "trailing", "utility") for s in (v2, v1)]
+    assert f"the random policy's {rnd[0]} (v1 {rnd[1]})" in text

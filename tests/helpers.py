@@ -22,3 +22,12 @@ def assert_same(a, b, path="") -> None:
         a, b = np.asarray(a), np.asarray(b)
         assert a.dtype == b.dtype, (path, a.dtype, b.dtype)
         np.testing.assert_array_equal(a, b, err_msg=path, strict=True)
+
+
+def default_sighup() -> None:
+    """``preexec_fn`` of a child that a test stops with SIGHUP: SIGHUP at its default action. A test run
+    under ``nohup`` has it ignored, the child would inherit that, and the code under test rightly keeps
+    an ignored SIGHUP ignored."""
+    import signal
+
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)

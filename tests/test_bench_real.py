@@ -14,6 +14,7 @@ import time
 import pytest
 
 from benchmarks.real import EVENTS, FIXED, TERMS, _columns, main, run
+from helpers import default_sighup
 from robotino_env.twin import start_twin
 
 
@@ -97,7 +98,8 @@ def test_a_stop_signal_sends_zero_within_50_ms_writes_the_checkpoint_and_ends_by
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
         proc = subprocess.Popen([sys.executable, "-m", "benchmarks.real", "--host", "127.0.0.1", "--port",
                                  str(server.port), "--minutes", "80", "--out", str(out)],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)  # fmt: skip
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+                                preexec_fn=default_sighup)  # fmt: skip
         _wait_for_rows(out / "epochs.csv", 4, proc)
         t_signal = time.time()
         proc.send_signal(signum)

@@ -11,6 +11,7 @@ import pytest
 
 from benchmarks import compare, sweep
 from benchmarks.common import write_json, write_text
+from helpers import default_sighup
 
 
 @dataclass(frozen=True)
@@ -181,6 +182,25 @@ def test_compare_models_optional_names_the_zips_only():
 
 
 @dataclass(frozen=True)
+class InterruptedRun(SquareRun):
+    """SquareRun whose run n = 2 is interrupted (as by Ctrl-C or a stop signal) while it runs."""
+
+    def execute(self, out: Path, progress=None) -> dict:
+        if self.n == 2:
+            raise KeyboardInterrupt
+        return super().execute(out, progress)
+
+
+def test_an_interrupted_inline_sweep_counts_its_finished_runs_without_a_progress_bar(tmp_path):
+    """--jobs 1 with progress off: the stop message counts the runs that finished and were saved (a
+    disabled bar counts nothing), and those are the records on disk."""
+    runs = [InterruptedRun(n) for n in range(4)]
+    with pytest.raises(SystemExit, match=r"interrupted \(Ctrl-C or a stop signal\): 2 run\(s\) of this phase finished"):
+        sweep.execute(runs, tmp_path, jobs=1, progress=False)
+    assert sorted(p.name for p in (tmp_path / "runs").glob("*.json")) == ["square0.json", "square1.json"]
+
+
+@dataclass(frozen=True)
 class ModelRun(SquareRun):
     """SquareRun on a scene of its own, as a comparison run with ``--env-kwargs '{"xml_file": ...}'``."""
 
@@ -294,7 +314,8 @@ def _interrupt_pool_sweep(tmp_path, signals: int, sig: str = "SIGINT"):
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]), str(tmp_path)])}
     proc = subprocess.Popen([sys.executable, "sleeprun.py", str(out)], cwd=tmp_path, env=env, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sighup)  # under nohup the child would inherit an ignored SIGHUP
     runs = out / "runs"
     deadline = time.monotonic() + 120
     while not ((runs / "sleep0.json").exists() and len(list(runs.glob("*.started"))) >= 3):

@@ -61,5 +61,5 @@ def test_wheel_carries_the_agent_and_the_benchmarks_which_run_from_any_directory
     run = subprocess.run(argv, cwd=elsewhere, env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     assert (elsewhere / "out" / "results.md").exists()
-    record = (elsewhere / "out" / "runs" / "RobotinoBox-v1__ppo__plain__default__seed0__32.json").read_text()
+    record = (elsewhere / "out" / "runs" / "RobotinoBox-v2__ppo__plain__default__seed0__32.json").read_text()
     assert str(site / "esmc_agent") in record  # the code hash names the wheel's code, not the checkout's

@@ -196,14 +196,16 @@ def _execute_pool(batch: list[Run], out: Path, jobs: int, progress: bool, report
             _interrupted(out, sum(f.done() and not f.cancelled() and f.exception() is None for f in futures))
         pool.shutdown(wait=True)
     else:
+        finished = 0  # not overall.n: a disabled bar (--no-progress) counts nothing
         for r in batch:
             try:
                 report(r, r.execute(out, 1 if progress else None), None)
+                finished += 1
             except Exception as err:  # keep the others; the failed one reruns next time
                 report(r, None, err)
             except KeyboardInterrupt:
                 overall.close()
-                _interrupted(out, overall.n)
+                _interrupted(out, finished)
             overall.update(1)
     overall.close()
 

@@ -177,6 +177,21 @@ def test_floor_table_by_hand(tmp_path):
                        "+0.0100 [+0.0100, +0.0100] | 0.00 [0.00, 0.00] | +0.0010 [+0.0010, +0.0010] | 2/2 / 2/2 |")
 
 
+def test_factor_table_names_each_study_by_hand(tmp_path):
+    """factor_table: one factor's report rows from two studies, the first column naming the study."""
+    args = W.WeightingArgs(env_id="RobotinoBox-v2", seeds=2, minutes=20.0, factors=("floor",), out=tmp_path)
+    A, B = [0.04] * 20, [0.10] * 10 + [0.02] * 10
+    bins = {(key, m, s): A if m == "correlation" else B
+            for key in ("default", "floor=gray", "floor=green", "floor=table") for m in W.METRICS for s in (0, 1)}
+    _fake(tmp_path, args, bins)
+    result = W.analyse(args, reps=500)
+    rows = W.factor_table([("one", result), ("two", result)], "floor").splitlines()
+    assert rows[0].startswith("| study | level | collision, first 20 min: corr / Eucl | effect |")
+    assert len(rows) == 2 + 2 * 4 and rows[1].startswith("|---|")
+    assert rows[2].startswith("| one | gray | 0.0400 / 0.0600 | -0.0200 [-0.0200, -0.0200] | 1.00 [1.00, 1.00] |")
+    assert rows[8].startswith("| two | brown (default) | 0.0400 / 0.0600 |")
+
+
 def test_curve_points_are_five_minute_means_by_hand():
     # 80 one-minute bins: 16 points, each the mean of 5 bins, at minutes 5, 10, ..., 80
     x, y, per = W.curve_points(np.arange(80.0), 1.0)
@@ -411,28 +426,42 @@ def test_defaults_are_v2s_and_a_replot_reads_the_folders_study(tmp_path):
     assert args.seeds == 2 and args.out == folder
 
 
-PUBLISHED_V2 = PUBLISHED.parent / "weighting-v2"
+#: the published RobotinoBox-v2 studies: folder -> (floor, factors, runs)
+PUBLISHED_V2 = {"weighting-v2": (None, ("floor", "distractors"), 140)}
 
 
-def test_published_v2_floor_study_is_complete_and_replots_to_its_tables():
-    """docs/weighting.md's floor table: ``assets/data/weighting-v2`` holds every run of RobotinoBox-v2's floor
-    factor (4 floors x 10 seeds x 2 metrics, 80 minutes; JSON records only), made by one code version; its
-    ``--replot`` (env, floor and factors read from the folder) gives the committed ``weighting.json`` and
-    ``weighting.md``, and the page's block between its markers is ``floor_table`` of them."""
-    committed = json.loads((PUBLISHED_V2 / "weighting.json").read_text())
-    args, _ = cli.parse_weighting(["weighting", "--replot", "--out", str(PUBLISHED_V2)])
-    assert (args.env_id, args.surface, args.factors, args.seeds, args.minutes) == ("RobotinoBox-v2", None, ("floor",), 10, 80.0)
+@pytest.mark.parametrize("name", list(PUBLISHED_V2))
+def test_published_v2_study_is_complete_and_replots_to_its_tables(name):
+    """A published RobotinoBox-v2 study holds every run of its factors (10 seeds x 2 metrics, 80 minutes;
+    JSON records only), made by one code version; its ``--replot`` (env, floor and factors read from the
+    folder) gives the committed ``weighting.json`` and ``weighting.md``."""
+    folder = PUBLISHED.parent / name
+    surface, factors, n = PUBLISHED_V2[name]
+    committed = json.loads((folder / "weighting.json").read_text())
+    args, _ = cli.parse_weighting(["weighting", "--replot", "--out", str(folder)])
+    assert (args.env_id, args.surface, args.factors, args.seeds, args.minutes) == ("RobotinoBox-v2", surface, factors, 10, 80.0)
     runs = W.plan(args)
-    assert len(runs) == 80
-    assert sorted(p.stem for p in (PUBLISHED_V2 / "runs").glob("*.json")) == sorted(r.name for r in runs)
-    assert not list((PUBLISHED_V2 / "runs").glob("*.csv"))
+    assert len(runs) == n
+    assert sorted(p.stem for p in (folder / "runs").glob("*.json")) == sorted(r.name for r in runs)
+    assert not list((folder / "runs").glob("*.csv"))
     result = W.analyse(args)
     assert len(result["codes"]) == 1 and result["seeds"] == committed["seeds"] == list(range(10))
     _assert_close(json.loads(json.dumps(result["factors"], default=float)), committed["factors"])
-    assert W.report(result) == (PUBLISHED_V2 / "weighting.md").read_text()
+    assert W.report(result) == (folder / "weighting.md").read_text()
+
+
+def test_the_docs_v2_tables_are_the_committed_studies():
+    """docs/weighting.md's floor table is ``floor_table`` of the committed v2 study, its distractor table
+    ``factor_table`` of that study's distractor rows (brown)."""
     page = (PUBLISHED.parents[2] / "docs" / "weighting.md").read_text()
-    block = page.split("<!-- weighting-v2-floors -->\n", 1)[1].split("<!-- /weighting-v2-floors -->", 1)[0]
-    assert [line for line in block.splitlines() if line.startswith("|")] == W.floor_table(committed).splitlines()
+
+    def block(marker):
+        text = page.split(f"<!-- {marker} -->\n", 1)[1].split(f"<!-- /{marker} -->", 1)[0]
+        return [line for line in text.splitlines() if line.startswith("|")]
+
+    brown = json.loads((PUBLISHED.parent / "weighting-v2" / "weighting.json").read_text())
+    assert block("weighting-v2-floors") == W.floor_table(brown).splitlines()
+    assert block("weighting-v2-distractors") == W.factor_table([("brown", brown)], "distractors").splitlines()
 
 
 def test_replot_finds_a_floors_folder_and_a_run_never_overwrites_another_study(tmp_path, monkeypatch):

@@ -455,6 +455,19 @@ def floor_table(result: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def factor_table(studies: list[tuple[str, dict[str, Any]]], factor: str) -> str:
+    """One factor's rows of :func:`report` from several studies (e.g. the same factor on two floors), as
+    one Markdown table whose first column names each row's study."""
+    header, rows = None, []
+    for name, result in studies:
+        lines = [line for line in report({**result, "factors": {factor: result["factors"][factor]}}).splitlines()
+                 if line.startswith("|")]
+        header = header or lines[:2]
+        rows += ["| " + name + " |" + line.split("|", 2)[2] for line in lines[2:]]
+    assert header is not None, "no studies"
+    return "\n".join(["| study" + header[0][len("| factor"):], header[1], *rows]) + "\n"
+
+
 def plot_effects(result: dict[str, Any], path: Path) -> Path:
     """One row per factor level: the headline effect with its interval; the default level marked."""
     import matplotlib

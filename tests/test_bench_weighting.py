@@ -427,7 +427,8 @@ def test_defaults_are_v2s_and_a_replot_reads_the_folders_study(tmp_path):
 
 
 #: the published RobotinoBox-v2 studies: folder -> (floor, factors, runs)
-PUBLISHED_V2 = {"weighting-v2": (None, ("floor", "distractors"), 140)}
+PUBLISHED_V2 = {"weighting-v2": (None, ("floor", "distractors"), 140),
+                "weighting-v2-table": ("table", ("distractors",), 80)}
 
 
 @pytest.mark.parametrize("name", list(PUBLISHED_V2))
@@ -452,7 +453,7 @@ def test_published_v2_study_is_complete_and_replots_to_its_tables(name):
 
 def test_the_docs_v2_tables_are_the_committed_studies():
     """docs/weighting.md's floor table is ``floor_table`` of the committed v2 study, its distractor table
-    ``factor_table`` of that study's distractor rows (brown)."""
+    ``factor_table`` of the brown and table studies' distractor rows."""
     page = (PUBLISHED.parents[2] / "docs" / "weighting.md").read_text()
 
     def block(marker):
@@ -461,7 +462,9 @@ def test_the_docs_v2_tables_are_the_committed_studies():
 
     brown = json.loads((PUBLISHED.parent / "weighting-v2" / "weighting.json").read_text())
     assert block("weighting-v2-floors") == W.floor_table(brown).splitlines()
-    assert block("weighting-v2-distractors") == W.factor_table([("brown", brown)], "distractors").splitlines()
+    table = json.loads((PUBLISHED.parent / "weighting-v2-table" / "weighting.json").read_text())
+    assert block("weighting-v2-distractors") == \
+        W.factor_table([("brown", brown), ("table", table)], "distractors").splitlines()
 
 
 def test_replot_finds_a_floors_folder_and_a_run_never_overwrites_another_study(tmp_path, monkeypatch):

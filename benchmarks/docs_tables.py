@@ -168,17 +168,14 @@ def weighting_section(path: Path, records: Records) -> list[str]:
     """One weighting study (a ``weighting*`` folder): its default cell, then the effects of every factor level."""
     import numpy as np
 
-    from benchmarks.paper.weighting import report
+    from benchmarks.paper.weighting import record_cell, report
 
     r = _load(path)
     name = path.parent.name
     runs = records.glob(f"{name}/runs/weighting__default__*.json")
     env = "-"
     if runs:  # the cell's env, from a run record of the default cell (an older weighting.json does not hold it)
-        import ast
-
-        config = _load(runs[0])["config"]
-        cell = (ast.literal_eval(config) if isinstance(config, str) else config)["cell"]
+        cell = record_cell(_load(runs[0]))
         env = cell["env_id"] + (f" on {cell['env_kwargs']['surface']}" if cell["env_kwargs"].get("surface") else "")
     d = _default_cell(r)
     m, e = d["metrics"], d["effects"]
@@ -227,31 +224,36 @@ def identify_section(folder: Path, records: Records) -> list[str]:
     if records.has(floors):
         head, *rest = floors.read_text().rstrip("\n").splitlines()
         lines += ["### The held-out runs per floor", "",
-                  f"From `{records.shown(floors)}`: RobotinoBox's drive versions (v2 / v1 / v0 in the headers: "
+                  f"From `{records.shown(floors)}`: RobotinoBox's drive versions (v3 / v2 / v1 / v0 in the headers: "
                   "the simulation with that drive; rec: the recording) replayed with the set-points and timing of "
                   "a real Robotino's recorded runs (`assets/data/wheel-slippage/`), on the runs held out of the "
                   f"fit: {head.lstrip('# ').split('(', 1)[-1].rstrip(')')}.",
                   *rest, "",
                   "Again (into `results/identify/`, with `table.md`, `errors.md` and plots):", "",
                   "```bash", "python -m benchmarks.identify", "```", ""]
-    checks = folder / "v2_checks.json"
-    if records.has(checks):
+    for checks in records.glob(f"{folder.name}/v*_checks*.json"):
         c = _load(checks)
+        drive = c["config"].get("drive", "v2")  # v2's record predates the option
         tol = c["tolerance_percent"]
-        rows = [[s, f"{float(ts) * 1000:g} ms", f"{row['worst_free']:.2f}", f"{row['worst_box']:.2f}",
+        rows = [[s, f"{float(ts) * 1000:g} ms", f"{row['worst_free']:.2f}", f"{row['worst_box']:.2f}" if c["config"]["box_epochs"] else "-",
                  "yes" if row["worst_free"] <= tol["free"] and row["worst_box"] <= tol["box"] else "no"]
                 for s, f in c["floors"].items() for ts, row in f["timesteps"].items()]
         ref = c["config"]["reference"] * 1000
-        lines += ["### Convergence of each floor's preset", "",
-                  f"From `{records.shown(checks)}`: RobotinoBox-v2, each floor's preset at its own timestep "
+        box = (f" and in the default box ({c['config']['box_epochs']} random actions per seed)" if c["config"]["box_epochs"]
+               else " (no box runs)")
+        command = "python -m benchmarks.identify.v2_checks" + (f" --drive {drive}" if drive != "v2" else "") + (
+            f" --epochs {c['config']['epochs']} --box-epochs 0" if not c["config"]["box_epochs"] else "")
+        lines += [f"### Convergence of each floor's preset, RobotinoBox-{drive}"
+                  + (f", {c['config']['epochs']} epochs a seed" if c["config"]["epochs"] != 400 else ""), "",
+                  f"From `{records.shown(checks)}`: RobotinoBox-{drive}, each floor's preset at its own timestep "
                   f"against a reference of {ref:g} ms, on a free floor (switch peaks, forward and stall currents, "
                   f"per seed the mean utility and its terms over {c['config']['epochs']} random actions; seeds "
-                  f"{', '.join(map(str, c['config']['seeds']))}) and in the default box ({c['config']['box_epochs']} "
-                  "random actions per seed). Worst: the largest difference to the reference, in %.", "",
+                  f"{', '.join(map(str, c['config']['seeds']))}){box}. Worst: the largest difference to the "
+                  "reference, in %.", "",
                   *table(["floor", "timestep", "worst difference, free floor (%)", "worst difference, box (%)",
                           f"within {tol['free']:g} % (free) and {tol['box']:g} % (box)"], rows), "",
                   versions_line(c.get("versions")), "",
-                  "```bash", "python -m benchmarks.identify.v2_checks", "```", ""]
+                  "```bash", command, "```", ""]
     return lines
 
 
@@ -421,8 +423,9 @@ KINDS: dict[str, tuple[str, str, str, Any]] = {
     "agent_memory": ("Memory of a learning agent", "One fresh process learning online on RobotinoBox-v1 (correlation "
                      "metric, one thread, seed 0): its resident memory, the agent's own arrays and the step times "
                      "at each checkpoint.", "python -m benchmarks.speed agent", memory_rows),
-    "soak": ("The v2 drive soaked", "RobotinoBox-v2 on each floor's preset, uniformly random actions, episodes of "
-             "9,600 epochs: refused states and non-finite values counted, and the time it took.",
+    "soak": ("An identified drive soaked", "RobotinoBox-v2 (or the record's drive, v3) on each floor's preset, "
+             "uniformly random actions, episodes of 9,600 epochs: refused states and non-finite values counted, and "
+             "the time it took.",
              "python -m benchmarks.identify.v2_soak", soak_rows),
     "twin": ("The twin over HTTP", "`RobotinoReal-v1` against the twin that serves the Robotino's REST API: request "
              "rates, lockstep epochs per second, and wall-clock runs at time scales 10 and 1.",

@@ -1,12 +1,16 @@
 """RobotinoBox: the Festo Robotino of Maye & Engel in its box, as a Gymnasium env.
 
-Importing the package registers ``RobotinoBox-v0``, ``RobotinoBox-v1`` and ``RobotinoBox-v2``
-(idempotent), so both ``gym.make("RobotinoBox-v2")`` after ``import robotino_env`` and
-``gym.make("robotino_env:RobotinoBox-v2")`` work.
+Importing the package registers ``RobotinoBox-v0`` to ``RobotinoBox-v3`` (idempotent), so both
+``gym.make("RobotinoBox-v3")`` after ``import robotino_env`` and ``gym.make("robotino_env:RobotinoBox-v3")``
+work.
 
-- ``RobotinoBox-v2`` (the default): the drive identified on a real Robotino's recordings, one preset per recorded
-  floor (``gym.make("RobotinoBox-v2", surface="gray")``; "brown" by default): a dead time, the
-  floor's rolling resistance and slip, currents set by the floor rather than the speed.
+- ``RobotinoBox-v3`` (the default): v2's identified drive refit with each floor's own loss at a
+  turning wheel, so that a slow motor draws and lags as the recorded ones do; one preset per recorded
+  floor (``gym.make("RobotinoBox-v3", surface="gray")``; "brown" by default).
+- ``RobotinoBox-v2``: the drive identified on a real Robotino's recordings, one preset per recorded
+  floor: a dead time, the floor's rolling resistance and slip, currents set by the floor rather than
+  the speed. The published comparison, paper figures and weighting study ran on it; kept so that
+  their numbers reproduce.
 - ``RobotinoBox-v1``: the shape of the real Robotino's drive, set-points ramped over
   0.3 s into each wheel's proportional velocity servo, a speed-dependent no-load current; constants
   chosen so that the figures converge in the timestep, not identified on a robot; its currents are
@@ -27,14 +31,14 @@ from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEn
 
 __all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "DRIVES", "Drive", "RobotinoBoxEnv", "RobotinoBoxState", "SimulationError",
            "ENV_ID", "ENV_IDS"]
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 #: The env id benchmarks and examples use by default.
-ENV_ID = "RobotinoBox-v2"
+ENV_ID = "RobotinoBox-v3"
 #: Every registered version, oldest first.
-ENV_IDS = ("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2")
+ENV_IDS = ("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2", "RobotinoBox-v3")
 
-for _version in ("v0", "v1", "v2"):
+for _version in ("v0", "v1", "v2", "v3"):
     if f"RobotinoBox-{_version}" not in gym.registry:
         gym.register(
             id=f"RobotinoBox-{_version}",

@@ -7,8 +7,9 @@ firmware's acceleration factor) before they reach each motor's velocity controll
 draws a no-load current that grows with its speed, so a motor that does not turn draws next to
 nothing. RobotinoBox-v2 keeps v1's shape with constants identified on a real Robotino's recordings,
 one preset per recorded floor (``DRIVES_V2``): a dead time before the ramp, the floor's rolling
-resistance and slip, the rotor's inertia and the motor's own friction. The numbers and their
-sources are in ``assets/robotino/README.md``.
+resistance and slip, the rotor's inertia and the motor's own friction. RobotinoBox-v3 (``DRIVES_V3``)
+refits v2's form with each floor's own axle friction and a speed shortfall, so that a slow motor draws
+and lags as the recorded ones do. The numbers and their sources are in ``assets/robotino/README.md``.
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ DRIVE_BOUNDS: dict[str, tuple[float, float, str, bool, str]] = {
     "wheel_friction": (0.0, math.inf, "N m", False, ""),
     "rotor_inertia": (0.0, math.inf, "kg m^2", False, ""),
     "axle_friction": (0.0, TORQUE_LIMIT_MAX, "N m", False, ""),
+    "speed_shortfall": (0.0, 1.0, "rad/s", False, " (a wheel's set-points run to 2.5 rad/s at 0.1 m/s)"),
     "contact_timeconst": (0.0, 1.0, "s", False, ""),
     "contact_friction": (0.0, 10.0, "", False, ""),
     "rolling_radius": (0.0, ROLLING_RADIUS_MAX, "m", False,
@@ -114,7 +116,15 @@ class Drive:
     :param axle_friction: the motor's and gear's own dry friction about the axle in N m at the wheel,
         lumped into the drive rather than the physics: a turning motor draws
         ``axle_friction / (16 k_t)`` more (``no_load_current``) and its servo falls short of the
-        set-point by ``axle_friction / servo_gain`` (``servo_setpoint``); 0: none (v0, v1).
+        set-point by ``axle_friction / servo_gain`` (``servo_setpoint``); 0: none (v0, v1). v3 gives
+        each floor its own: there it stands for what a turning wheel loses on that floor, whatever
+        the direction of the body's motion.
+    :param speed_shortfall: how far, in rad/s at the wheel, each servo stays below its set-point
+        without drawing current for it (``servo_setpoint``; 0: none, v0-v2). A straight line of the
+        recorded steady deficit (set-point minus motor speed) on the current has an intercept of
+        1.6-2.2 rad/s at the shaft on every floor, which this constant would give; the v3 fit, which
+        also has each floor's axle friction, puts it at 0.0059 rad/s (0.09 at the shaft): the axle
+        friction explains the slow motors' lag (model README, "The v3 drive").
 
     Every number is checked when the Drive is made (``TypeError`` for what is not a real number,
     bools included; ``ValueError`` out of range, infinity included) and stored as a Python float;
@@ -140,6 +150,7 @@ class Drive:
     compiled_inertia: bool = False
     contact_timeconst: float = 0.0
     contact_friction: float = 0.0
+    speed_shortfall: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -165,12 +176,17 @@ class Drive:
         lead = timestep if self.setpoint_at == "end" else 0.0
         return smoothstep_share(np.asarray(elapsed, dtype=np.float64) + lead, self.ramp_time, self.dead_time)
 
+    @property
+    def shortens(self) -> bool:
+        """Whether ``servo_setpoint`` changes a set-point (an axle friction or a speed shortfall)."""
+        return self.axle_friction > 0.0 or self.speed_shortfall > 0.0
+
     def servo_setpoint(self, control: np.ndarray) -> np.ndarray:
         """The wheel set-points the servo reaches without load: each shortened by axle_friction / kv
-        towards 0 (never past it)."""
-        if self.axle_friction <= 0.0:
+        plus speed_shortfall towards 0 (never past it)."""
+        if not self.shortens:
             return control
-        short = self.axle_friction / self.servo_gain
+        short = self.axle_friction / self.servo_gain + self.speed_shortfall
         return np.sign(control) * np.maximum(np.abs(control) - short, 0.0)
 
     def no_load_current(self, wheel_speed: np.ndarray) -> np.ndarray:
@@ -282,17 +298,51 @@ DRIVES_V2 = {
 }
 DRIVE_V2 = DRIVES_V2[V2_DEFAULT_SURFACE]
 
-DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1, "v2": DRIVE_V2}
+#: RobotinoBox-v3's fitted constants (benchmarks.identify.fit --form v3, assets/data/identify/fit-v3.json):
+#: v2's form with each floor's own axle friction (what a turning wheel loses on that floor, whatever the
+#: direction of the body's motion, in the current and the set-point) and a speed shortfall shared by every
+#: floor (Drive.speed_shortfall).
+V3_FIT = {
+    "servo_gain": 1.155, "current_offset": 0.0, "current_per_speed": 0.05031, "dead_time": 0.07,
+    "ramp_time": 0.0, "speed_shortfall": 0.005861,
+    "wheel_friction": {"gray": 0.2895, "green": 0.238, "brown": 0.03929, "table": 0.002574},
+    "axle_friction": {"gray": 0.0698, "green": 0.09872, "brown": 0.2271, "table": 0.1454},
+    "rolling_radius": {"gray": 0.02987, "green": 0.01875, "brown": 0.03459, "table": 0.03519},
+}
+#: Each floor's physics timestep on v3 (s). v3's wheels carry less dry friction than v2's (the axle
+#: friction, which only reads out and shortens the set-point, took its place), and at 5 ms brown and the
+#: table are 8.4 / 9.2 % off 0.25 ms in ``motor_inc``; brown converges at 4 ms, the table at 2.5 ms; the
+#: carpets stay at v2's 1.25 ms. Figures: assets/robotino/README.md, "The v3 drive".
+V3_TIMESTEP = {"gray": 0.00125, "green": 0.00125, "brown": 0.004, "table": 0.0025}
+
+#: RobotinoBox-v3: v2's drive form and sourced and chosen constants, refit with an axle friction per floor
+#: and a speed shortfall (V3_FIT), so that a slow motor draws and falls short as the recorded ones do.
+DRIVES_V3 = {
+    surface: replace(
+        DRIVES_V2[surface], name=f"v3 ({surface})", servo_gain=V3_FIT["servo_gain"],
+        current_offset=V3_FIT["current_offset"], current_per_speed=V3_FIT["current_per_speed"],
+        dead_time=V3_FIT["dead_time"], ramp_time=V3_FIT["ramp_time"], speed_shortfall=V3_FIT["speed_shortfall"],
+        wheel_friction=V3_FIT["wheel_friction"][surface], axle_friction=V3_FIT["axle_friction"][surface],
+        rolling_radius=V3_FIT["rolling_radius"][surface], timestep=V3_TIMESTEP[surface],
+    )
+    for surface in V2_SURFACES
+}
+DRIVE_V3 = DRIVES_V3[V2_DEFAULT_SURFACE]
+
+DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1, "v2": DRIVE_V2, "v3": DRIVE_V3}
+#: The presets with a floor each (``surface=``): the identified drives.
+SURFACE_DRIVES = {"v2": DRIVES_V2, "v3": DRIVES_V3}
 
 
 def get_drive(drive: "str | Drive", surface: str | None = None) -> Drive:
-    """The preset of that name, or the given Drive itself; ``surface`` picks v2's floor (v2 only)."""
+    """The preset of that name, or the given Drive itself; ``surface`` picks the floor of an identified
+    drive (v2, v3 only)."""
     if surface is not None:
-        if drive != "v2":
-            raise ValueError(f"surface= applies to drive='v2' only, got drive={drive!r}")
-        if surface not in DRIVES_V2:
+        if not isinstance(drive, str) or drive not in SURFACE_DRIVES:
+            raise ValueError(f"surface= applies to drive={' or '.join(map(repr, SURFACE_DRIVES))} only, got drive={drive!r}")
+        if surface not in SURFACE_DRIVES[drive]:
             raise ValueError(f"surface must be one of {list(V2_SURFACES)}, got {surface!r}")
-        return DRIVES_V2[surface]
+        return SURFACE_DRIVES[drive][surface]
     if isinstance(drive, Drive):
         return drive
     if isinstance(drive, str) and drive in DRIVES:

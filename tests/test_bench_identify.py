@@ -152,6 +152,20 @@ def test_axle_friction_by_hand():
     assert DRIVE_V1.servo_setpoint(np.array([0.01])) == 0.01  # v1: untouched
 
 
+def test_speed_shortfall_by_hand():
+    """The shortfall adds to the axle friction's kv share in the set-point and draws no current."""
+    d = DRIVE_V1.with_overrides(axle_friction=0.08, servo_gain=1.6, torque_constant=0.05, current_per_speed=0.0,
+                                speed_shortfall=0.1)
+    # 0.08 / 1.6 + 0.1 = 0.15 rad/s towards 0, never past it
+    np.testing.assert_allclose(d.servo_setpoint(np.array([2.0, -2.0, 0.12, 0.0])), [1.85, -1.85, 0.0, 0.0])
+    np.testing.assert_allclose(d.no_load_current(np.array([5.0])), [0.02 + 0.1 * np.tanh(50.0)])
+    alone = DRIVE_V1.with_overrides(speed_shortfall=0.25)
+    assert alone.shortens and not DRIVE_V1.shortens
+    np.testing.assert_allclose(alone.servo_setpoint(np.array([1.0, -0.2])), [0.75, 0.0])
+    with pytest.raises(ValueError, match="speed_shortfall"):
+        DRIVE_V1.with_overrides(speed_shortfall=-0.1)
+
+
 def test_v2_fields_leave_the_model_alone_at_zero_and_set_it_otherwise():
     v1 = RobotinoBoxEnv(drive="v1")
     env = RobotinoBoxEnv(drive=V2_LIKE)
@@ -163,15 +177,16 @@ def test_v2_fields_leave_the_model_alone_at_zero_and_set_it_otherwise():
         np.testing.assert_array_equal(v1.model.dof_armature[adr : adr + 3], 1e-4)  # the XML's
 
 
-def _synthetic_recordings():
+def _synthetic_recordings(true=None):
     """Recordings made by the sim itself: two floors with known constants, the slip included."""
     from dataclasses import replace
 
     from benchmarks.identify import fit
 
-    true = fit.Params(servo_gain=1.3, current_offset=0.015, current_per_speed=0.004, dead_time=0.075,
-                      ramp_time=0.05, friction={"a": 0.3, "b": 0.1}, axle_friction=0.05,
-                      rolling_radius={"a": 0.03, "b": 0.038})
+    if true is None:
+        true = fit.Params(servo_gain=1.3, current_offset=0.015, current_per_speed=0.004, dead_time=0.075,
+                          ramp_time=0.05, friction={"a": 0.3, "b": 0.1}, axle_friction=0.05,
+                          rolling_radius={"a": 0.03, "b": 0.038})
     recs = []
     for s in ("a", "b"):
         env = replay.make_env(true.drive(s))
@@ -227,6 +242,62 @@ def test_fit_recovers_known_constants_from_synthetic_recordings():
     assert alone.rolling_radius["b"] == pytest.approx(0.038, rel=0.01) and alone.rolling_radius["a"] == 0.03
 
 
+#: v3's planted constants: an axle friction per floor and a speed shortfall
+V3_TRUE = dict(servo_gain=1.3, current_offset=0.015, current_per_speed=0.004, dead_time=0.075, ramp_time=0.05,
+               friction={"a": 0.2, "b": 0.06}, axle_friction={"a": 0.12, "b": 0.05}, speed_shortfall=0.08,
+               rolling_radius={"a": 0.03, "b": 0.038})
+
+
+@pytest.mark.slow
+def test_the_v3_form_recovers_known_constants_from_synthetic_recordings():
+    """The v3 form (an axle friction per floor, a speed shortfall) from recordings the sim made with
+    planted constants, from a wrong start: kv 0.8x, the shortfall 0, each floor's axle friction and
+    wheel friction swapped in size. The dead time and ramp are held at the planted ones (the v2 test
+    covers the transient grid). The starts at kv 1.05 and 0.74 stop in another minimum (cost 37); those
+    at 1.47 and 2.1 reach the planted constants."""
+    from dataclasses import replace
+
+    from benchmarks.identify import fit
+
+    true = fit.Params(**V3_TRUE)
+    _, recs = _synthetic_recordings(true)
+    start = replace(true, servo_gain=1.05, speed_shortfall=0.0, current_offset=0.05, current_per_speed=0.001,
+                    friction={"a": 0.12, "b": 0.05}, axle_friction={"a": 0.2, "b": 0.06},
+                    rolling_radius={"a": 0.036, "b": 0.034})
+    got, info = fit.fit_steady(start, recs, duration=2.0, max_nfev=80, starts=4)
+    assert got.form == "v3"
+    assert got.servo_gain == pytest.approx(1.3, rel=0.01)
+    assert got.speed_shortfall == pytest.approx(0.08, abs=0.004)
+    for s in ("a", "b"):
+        assert got.axle_friction[s] == pytest.approx(true.axle_friction[s], abs=0.005), s
+        assert got.friction[s] == pytest.approx(true.friction[s], rel=0.03), s
+        assert got.rolling_radius[s] == pytest.approx(true.rolling_radius[s], rel=0.01), s
+    assert got.current_offset == pytest.approx(0.015, abs=0.002)
+    assert got.current_per_speed == pytest.approx(0.004, abs=0.001)
+    # one surface alone: its friction, radius and axle friction, the rest held
+    alone, _ = fit.fit_surface(replace(true, friction={"a": 0.2, "b": 0.2}, axle_friction={"a": 0.12, "b": 0.0},
+                                       rolling_radius={"a": 0.03, "b": 0.03}), "b", recs, duration=2.0)
+    assert alone.axle_friction == {"a": 0.12, "b": pytest.approx(0.05, abs=0.005)}
+    assert alone.friction["b"] == pytest.approx(0.06, rel=0.03) and alone.friction["a"] == 0.2
+
+
+def test_the_fit_forms_by_hand():
+    from benchmarks.identify import fit
+
+    p = fit.Params(servo_gain=1.0, current_offset=0.0, current_per_speed=0.0, dead_time=0.0, ramp_time=0.0,
+                   friction={"a": 0.1, "b": 0.2}, axle_friction=0.04)
+    assert p.form == "v2" and p.axle("a") == p.axle("zz") == 0.04
+    p3 = fit.as_form(p, "v3")
+    assert p3.form == "v3" and p3.axle_friction == {"a": 0.04, "b": 0.04} and p3.axle("zz") == 0.0
+    back = fit.as_form(fit.Params(**{**V3_TRUE, "axle_friction": {"a": 0.1, "b": 0.3}}), "v2")
+    assert back.axle_friction == pytest.approx(0.2) and back.speed_shortfall == 0.0
+    assert fit.params_from_json(fit.params_to_json(fit.Params(**V3_TRUE))) == fit.Params(**V3_TRUE)
+    d = fit.Params(**V3_TRUE).drive("b")
+    assert (d.axle_friction, d.speed_shortfall, d.wheel_friction) == (0.05, 0.08, 0.06)
+    with pytest.raises(ValueError, match="form must be one of"):
+        fit.as_form(p, "v4")
+
+
 def test_response_time_is_one_definition():
     """The fit's response times are compare.response_time's, shares of the set-point."""
     from benchmarks.identify import fit
@@ -253,6 +324,48 @@ def test_env_current_is_the_replays_for_a_v2_like_drive():
     assert obs[1] > 0.3 and obs[2] < 0.2  # M1 driven (friction, axle), M2 idle
 
 
+def test_v3_presets_are_the_committed_fit_at_four_digits():
+    """Each v3 floor preset holds the constants of assets/data/identify/fit-v3.json (to the 4
+    significant digits the preset writes; I0 at its bound, 0), and v2's sourced and chosen ones."""
+    from robotino_env.drive import DRIVES_V2, DRIVES_V3, V3_TIMESTEP
+
+    fitted = json.loads((ROOT / "assets" / "data" / "identify" / "fit-v3.json").read_text())["params"]
+    four = lambda x: float(f"{x:.4g}")  # noqa: E731
+    assert fitted["current_offset"] < 1e-9
+    for s, d in DRIVES_V3.items():
+        assert d.name == f"v3 ({s})" and d.timestep == V3_TIMESTEP[s]
+        assert (d.servo_gain, d.current_per_speed, d.speed_shortfall) == tuple(
+            four(fitted[k]) for k in ("servo_gain", "current_per_speed", "speed_shortfall"))
+        assert (d.dead_time, d.ramp_time, d.current_offset) == (fitted["dead_time"], fitted["ramp_time"], 0.0)
+        assert d.wheel_friction == four(fitted["friction"][s]) and d.axle_friction == four(fitted["axle_friction"][s])
+        assert d.rolling_radius == four(fitted["rolling_radius"][s])
+        v2 = DRIVES_V2[s]
+        for k in ("integrator", "torque_limit", "torque_constant", "rotor_inertia", "setpoint_at", "compiled_inertia",
+                  "contact_timeconst", "contact_friction"):
+            assert getattr(d, k) == getattr(v2, k), (s, k)
+    assert fitted["fixed"]["integrator"] == "euler" and fitted["fixed"]["contact_timeconst"] == 0.01
+
+
+def test_v3_is_registered_with_its_floors():
+    import pickle
+
+    import gymnasium as gym
+
+    from robotino_env.drive import DRIVES_V3, V3_FIT
+
+    env = gym.make("RobotinoBox-v3", surface="table")
+    assert env.unwrapped.drive is DRIVES_V3["table"] and env.spec.max_episode_steps == 9600
+    assert env.unwrapped.model.opt.timestep == 0.0025
+    assert RobotinoBoxEnv().drive is DRIVES_V3["brown"]
+    for s in ("gray", "green", "brown", "table"):
+        e = RobotinoBoxEnv(drive="v3", surface=s)
+        adr = int(e.model.joint("wheel1").dofadr[0])
+        assert float(e.model.dof_frictionloss[adr]) == V3_FIT["wheel_friction"][s]
+        assert pickle.loads(pickle.dumps(e)).drive == e.drive
+    with pytest.raises(ValueError, match="surface must be one of"):
+        RobotinoBoxEnv(drive="v3", surface="carpet")
+
+
 def test_v2_surface_argument_and_default():
     import pickle
 
@@ -260,7 +373,7 @@ def test_v2_surface_argument_and_default():
 
     assert V2_DEFAULT_SURFACE == "brown"
     env = RobotinoBoxEnv(drive="v2")
-    assert env.drive is DRIVES_V2["brown"]
+    assert env.drive is DRIVES_V2["brown"]  # v2's default floor
     frictions = []
     for s in ("gray", "green", "brown", "table"):
         e = RobotinoBoxEnv(drive="v2", surface=s)
@@ -269,7 +382,7 @@ def test_v2_surface_argument_and_default():
         assert pickle.loads(pickle.dumps(e)).drive == e.drive  # EzPickle carries the surface
     assert frictions == [V2_WHEEL_FRICTION[s] for s in ("gray", "green", "brown", "table")]
     assert frictions[0] > frictions[2] > frictions[3] > 0  # carpet > brown > table
-    with pytest.raises(ValueError, match="surface= applies to drive='v2' only"):
+    with pytest.raises(ValueError, match="surface= applies to drive='v2' or 'v3' only"):
         RobotinoBoxEnv(drive="v1", surface="gray")
     with pytest.raises(ValueError, match="surface must be one of"):
         RobotinoBoxEnv(drive="v2", surface="carpet")
@@ -302,7 +415,7 @@ def test_v2_checks_against_the_reference_and_the_committed_figures(tmp_path):
 @pytest.mark.slow
 def test_the_command_reproduces_the_committed_tables_and_the_readme_shows_them(tmp_path):
     """``python -m benchmarks.identify`` on the committed recordings gives the committed tables again
-    (v0, v1 and v2, every floor, body speed included), and the model README quotes floors.md."""
+    (v0 to v3, every floor, body speed included), and the model README quotes floors.md."""
     from benchmarks.identify.__main__ import main
 
     main(["--no-plots", "--out", str(tmp_path)])
@@ -311,7 +424,7 @@ def test_the_command_reproduces_the_committed_tables_and_the_readme_shows_them(t
         assert (tmp_path / name).read_text() == (committed / name).read_text(), name
     readme = (ROOT / "assets" / "robotino" / "README.md").read_text()
     rows = [ln for ln in (committed / "floors.md").read_text().splitlines() if ln.startswith("| ")]
-    assert len(rows) == 10 and all(ln in readme for ln in rows)
+    assert len(rows) == 15 and all(ln in readme for ln in rows)  # three tables: the floors, v3's and v2's targets
 
 
 def test_floor_targets_by_hand():

@@ -367,6 +367,13 @@ def test_the_study_around_a_v2_floor_has_the_same_cells_on_that_floor(tmp_path):
     for bad in (["--env", "RobotinoBox-v1", "--surface", "gray"], ["--env", "RobotinoBox-v2", "--surface", "carpet"]):
         with pytest.raises(SystemExit):
             cli.parse_weighting(["weighting", *bad])
+    # v3: the same study, its drive factor against v2, the floor factor on v3's floors
+    base3, factors3 = W.study("RobotinoBox-v3", "table")
+    assert factors3["drive"] == {"v3": base3, "v2": W.Cell(env_id="RobotinoBox-v2")}
+    assert factors3["floor"]["gray"] == W.Cell(env_id="RobotinoBox-v3", env_kwargs=(("surface", "gray"),))
+    assert factors3["floor"]["table"] is base3 and base3.env_kwargs == (("surface", "table"),)
+    parsed, _ = cli.parse_weighting(["weighting", "--env", "RobotinoBox-v3", "--surface", "green"])
+    assert parsed.surface == "green" and parsed.env_id == "RobotinoBox-v3"
 
 
 def test_a_quick_study_on_a_v2_floor_runs_there(tmp_path):

@@ -50,7 +50,7 @@ def test_v1_default_timestep_is_the_largest_that_converges():
     coarse, fine = random_run("v1", 0.01, epochs=200, seed=3), random_run("v1", 0.001, epochs=200, seed=3)
     worst = max(abs(coarse.terms[t] / fine.terms[t] - 1) for t in ("motor_avg", "motor_inc", "accel"))
     assert worst > 0.03
-    assert RobotinoBoxEnv().model.opt.timestep == 0.005
+    assert RobotinoBoxEnv(drive="v1").model.opt.timestep == 0.005
 
 
 def _forward_obs(drive, pose, epochs):
@@ -147,7 +147,7 @@ def test_drive_presets_and_overrides():
     assert env.drive.torque_limit == 1.2 and env.drive.ramp_time == 0.1 and env.drive.name == "v1, modified"
     np.testing.assert_allclose(env.model.actuator_forcerange, [[-1.2, 1.2]] * 3)
     with pytest.raises(ValueError, match="drive must be one of"):
-        RobotinoBoxEnv(drive="v3")
+        RobotinoBoxEnv(drive="v4")
     with pytest.raises(ValueError, match="integrator"):
         Drive("x", "verlet", 0.0, 1.0, 0.8, 0.25, 0.0, 0.05, 0.005)
     with pytest.raises(TypeError, match="servo_gain"):

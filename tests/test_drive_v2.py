@@ -102,7 +102,7 @@ def test_v2_at_its_timestep_keeps_a_finer_timesteps_start_peak():
 
 
 def test_v2_is_registered_with_its_floors():
-    assert robotino_env.ENV_IDS[-1] == "RobotinoBox-v2"
+    assert "RobotinoBox-v2" in robotino_env.ENV_IDS
     env = gym.make("RobotinoBox-v2", surface="gray")
     assert env.spec.max_episode_steps == 9600 and env.unwrapped.drive is DRIVES_V2["gray"]
     assert env.unwrapped.model.opt.timestep == V2_TIMESTEP["gray"]

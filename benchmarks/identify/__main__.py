@@ -1,6 +1,6 @@
 """Replay the real Robotino's recordings in the simulation and compare, drive by drive.
 
-    python -m benchmarks.identify                         # v2, v1 and v0 against every committed recording
+    python -m benchmarks.identify                         # v3, v2, v1 and v0 against every committed recording
     python -m benchmarks.identify --drive v1 --quick      # the forward runs only (seconds)
 
 For each drive it replays every run of ``assets/data/wheel-slippage/`` (4 surfaces, 24 directions,
@@ -55,13 +55,13 @@ def run_metrics(rec: data.Recording, tr: replay.SimTrace) -> dict:
 
 
 def drive_for(spec: str, fit_path: Path):
-    """A function surface -> Drive: a preset's name ("v0", "v1") for every surface, "v2" with each
-    surface's preset (``surface=``), or "fit", the
+    """A function surface -> Drive: a preset's name ("v0", "v1") for every surface, "v2" or "v3" with
+    each surface's preset (``surface=``), or "fit", the
     fitted constants of ``fit_path`` with each surface's friction (the spins' unknown floor: table's)."""
-    if spec == "v2":  # the preset of each recorded floor
-        from robotino_env.drive import V2_SURFACES
+    from robotino_env.drive import SURFACE_DRIVES, V2_SURFACES
 
-        return lambda surface: get_drive("v2", surface if surface in V2_SURFACES else SPIN_SURFACE)
+    if spec in SURFACE_DRIVES:  # the preset of each recorded floor
+        return lambda surface: get_drive(spec, surface if surface in V2_SURFACES else SPIN_SURFACE)
     if spec != "fit":
         drive = get_drive(spec)
         return lambda surface: drive
@@ -330,7 +330,7 @@ def write_outputs(out: Path, rows_by_drive: dict, traces_by_drive: dict, spins: 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.identify", description=__doc__.splitlines()[0])
-    parser.add_argument("--drive", nargs="+", default=["v2", "v1", "v0"],
+    parser.add_argument("--drive", nargs="+", default=["v3", "v2", "v1", "v0"],
                         help='drive presets to replay; "fit": the constants of --fit')
     parser.add_argument("--fit", type=Path, default=OUT / "fit.json", help="benchmarks.identify.fit's output")
     parser.add_argument("--quick", action="store_true", help="the forward runs and one spin file only")

@@ -9,7 +9,9 @@ at most 0.025 A and a first epoch's mean by 0.014 A), the motor's torque constan
 inertia (1.04e-5 kg m^2) fixed at their sourced values (BrOleg5's ``get_robot_parameters.m`` and
 identified motor model), the torque limit fixed, and these free: the servo gain kv, the no-load
 current I0 and its speed term c and the axle friction (shared by every surface), the dead time and
-ramp (shared), and per surface the wheels' dry friction and their rolling radius (the slip).
+ramp (shared), and per surface the wheels' dry friction and their rolling radius (the slip). The v3
+form (``--form v3``, RobotinoBox-v3) gives each surface its own axle friction and adds a speed
+shortfall shared by every surface (``Drive.speed_shortfall``).
 
 1. ``fit_steady``: kv, the axle friction, the frictions and the rolling radii by least squares on the
    steady means (t >= 1.5 s) of each motor's current (scaled by 0.05 A) and velocity (scaled by
@@ -52,7 +54,14 @@ BODY_SCALE = 0.02  # residual unit of the body speed over the set speed
 #: values. At 1e-3 the residuals are not smooth: the wheels' dry friction lets a replay settle in one of
 #: several states, and on gray the Jacobian's columns changed 2x between neighbouring points.
 DIFF_STEP = 1e-2
-AXLE_MAX = 0.3  # N m at the wheel: the axle friction's upper bound (a quarter of the torque limit)
+AXLE_MAX = 0.3  # N m at the wheel: the v2 form's axle friction's upper bound (a quarter of the torque limit)
+AXLE_MAX_V3 = 0.5  # N m: the v3 form's, per floor, where it takes over from the wheel friction
+#: fit_steady's xtol per form. The v3 form's 11 variables on residuals that are not smooth below the
+#: Jacobian's step: at 1e-5 the trust region shrank until all four starts stopped on the synthetic
+#: recordings of tests/test_bench_identify.py (costs 2.4-140, planted 0); at 1e-8 two of them reach the
+#: planted constants. v2's fits were made at 1e-5.
+XTOL = {"v2": 1e-5, "v3": 1e-8}
+SHORTFALL_MAX = 0.5  # rad/s at the wheel: the speed shortfall's upper bound (a fifth of 0.1 m/s's set-point)
 #: I0 (A) and c (A s/rad at the wheel) bounds of the linear least squares (no_load_terms)
 NO_LOAD_LO, NO_LOAD_HI = (0.0, 0.0), (0.5, 0.2)
 #: kv's other starts of fit_steady(starts=...): scaled by these (so at most 1 + 3 starts)
@@ -70,9 +79,17 @@ RAMP_TIMES = (0.0, 0.025, 0.05, 0.1)
 TRANSIENT_TIE = 0.001
 
 
+#: The drive forms the fit knows: "v2" (one axle friction shared by every floor, no speed shortfall)
+#: and "v3" (each floor's own axle friction, and a speed shortfall shared by every floor).
+FORMS = ("v2", "v3")
+
+
 @dataclass(frozen=True)
 class Params:
-    """The free constants: shared ones and the wheels' dry friction per surface (N m)."""
+    """The free constants: shared ones and the wheels' dry friction per surface (N m).
+
+    ``axle_friction`` is one number for every surface (the v2 form) or a dict per surface (v3);
+    ``speed_shortfall`` (rad/s at the wheel, ``Drive.speed_shortfall``) is 0 in the v2 form."""
 
     servo_gain: float
     current_offset: float
@@ -80,8 +97,20 @@ class Params:
     dead_time: float
     ramp_time: float
     friction: dict
-    axle_friction: float = 0.0
+    axle_friction: "float | dict" = 0.0
     rolling_radius: dict = field(default_factory=dict)  # m per surface; absent: the wheels' 0.04 m
+    speed_shortfall: float = 0.0
+
+    @property
+    def form(self) -> str:
+        """ "v3" where the axle friction is per surface, else "v2"."""
+        return "v3" if isinstance(self.axle_friction, dict) else "v2"
+
+    def axle(self, surface: str) -> float:
+        """The axle friction on ``surface`` (N m): its own in the v3 form (0 if it has none), else the shared one."""
+        if isinstance(self.axle_friction, dict):
+            return float(self.axle_friction.get(surface, 0.0))
+        return float(self.axle_friction)
 
     def drive(self, surface: str, timestep: float | None = None) -> Drive:
         return Drive(
@@ -90,10 +119,23 @@ class Params:
             current_per_speed=self.current_per_speed, torque_constant=TORQUE_CONSTANT,
             timestep=SURFACE_TIMESTEP.get(surface, 0.005) if timestep is None else timestep,
             dead_time=self.dead_time, wheel_friction=self.friction[surface], rotor_inertia=ROTOR_INERTIA,
-            axle_friction=self.axle_friction, setpoint_at=SETPOINT_AT,
+            axle_friction=self.axle(surface), setpoint_at=SETPOINT_AT,
             rolling_radius=self.rolling_radius.get(surface, 0.0), compiled_inertia=True,
-            contact_timeconst=CONTACT_TIMECONST,
+            contact_timeconst=CONTACT_TIMECONST, speed_shortfall=self.speed_shortfall,
         )
+
+
+def as_form(p: Params, form: str) -> Params:
+    """``p`` in the given form: v2 -> v3 gives every surface of ``p.friction`` the shared axle friction
+    (and keeps the shortfall); v3 -> v2 takes the mean axle friction and drops the shortfall."""
+    if form not in FORMS:
+        raise ValueError(f"form must be one of {list(FORMS)}, got {form!r}")
+    if form == p.form:
+        return p
+    if form == "v3":
+        return replace(p, axle_friction={s: float(p.axle_friction) for s in p.friction})
+    return replace(p, axle_friction=float(np.mean(list(p.axle_friction.values()))) if p.axle_friction else 0.0,
+                   speed_shortfall=0.0)
 
 
 def _truncate(rec: Recording, duration: float) -> Recording:
@@ -174,20 +216,28 @@ def transient_error(params: Params, recs: list[Recording]) -> float:
 def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_nfev: int = 30,
                starts: int = 1) -> tuple[Params, dict]:
     """Least squares over kv, the axle friction, each surface's friction and, where the recordings
-    have a camera, its rolling radius; I0 and c at every evaluation by linear least squares
-    (``no_load_terms``). kv, the frictions and the radii are log-scaled; the axle friction is not,
-    since its best value may be 0. ``starts`` > 1 also starts from kv scaled by each of
-    ``KV_START_SCALES`` and keeps the least cost: the steady residuals have more than one minimum."""
+    have a camera, its rolling radius; in the v3 form (``start.form``) also the speed shortfall, and
+    an axle friction per surface. I0 and c at every evaluation by linear least squares
+    (``no_load_terms``). kv, the frictions and the radii are log-scaled; the axle frictions and the
+    shortfall are not, since their best value may be 0. ``starts`` > 1 also starts from kv scaled by
+    each of ``KV_START_SCALES`` and keeps the least cost: the steady residuals have more than one minimum."""
     if not 1 <= starts <= MAX_STARTS:
         raise ValueError(f"starts must be 1 to {MAX_STARTS} (kv as given, then scaled by {KV_START_SCALES}), got {starts}")
     surfaces = sorted({r.surface for r in recs})
     slipping = sorted({r.surface for r in recs if np.isfinite(r.pose).all() and r.speed > 0})
-    n = 2 + len(surfaces)
+    v3 = start.form == "v3"
+    n_lin = 1 + len(surfaces) if v3 else 1  # the linear variables after kv: (shortfall, axle per surface) or axle
+    n = 1 + n_lin + len(surfaces)
     memo: dict[bytes, tuple] = {}
 
     def unpack(x: np.ndarray) -> Params:
-        return replace(start, servo_gain=float(np.exp(x[0])), axle_friction=float(x[1]),
-                       friction={**start.friction, **{s: float(np.exp(v)) for s, v in zip(surfaces, x[2:n])}},
+        if v3:
+            lin = {"speed_shortfall": float(x[1]),
+                   "axle_friction": {**start.axle_friction, **{s: float(v) for s, v in zip(surfaces, x[2 : 1 + n_lin])}}}
+        else:
+            lin = {"axle_friction": float(x[1])}
+        return replace(start, servo_gain=float(np.exp(x[0])), **lin,
+                       friction={**start.friction, **{s: float(np.exp(v)) for s, v in zip(surfaces, x[1 + n_lin : n])}},
                        rolling_radius={**start.rolling_radius, **{s: float(np.exp(v)) for s, v in zip(slipping, x[n:])}})
 
     def parts(x: np.ndarray) -> list[tuple]:
@@ -200,16 +250,19 @@ def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_
         p = parts(x)
         return _residuals(p, *no_load_terms(p))
 
-    x0 = np.array([math.log(start.servo_gain), start.axle_friction] + [math.log(start.friction[s]) for s in surfaces]
+    lin0 = [start.speed_shortfall] + [start.axle(s) for s in surfaces] if v3 else [start.axle_friction]
+    lin_lo = [0.0] * n_lin
+    lin_hi = [SHORTFALL_MAX] + [AXLE_MAX_V3] * len(surfaces) if v3 else [AXLE_MAX]
+    x0 = np.array([math.log(start.servo_gain)] + lin0 + [math.log(start.friction[s]) for s in surfaces]
                   + [math.log(start.rolling_radius.get(s, 0.039)) for s in slipping])
-    lo = np.array([math.log(0.05), 0.0] + [math.log(1e-3)] * len(surfaces) + [math.log(0.01)] * len(slipping))
-    hi = np.array([math.log(10.0), AXLE_MAX] + [math.log(1.5)] * len(surfaces) + [math.log(0.04)] * len(slipping))
-    ref = _near_one(x0)
+    lo = np.array([math.log(0.05)] + lin_lo + [math.log(1e-3)] * len(surfaces) + [math.log(0.01)] * len(slipping))
+    hi = np.array([math.log(10.0)] + lin_hi + [math.log(1.5)] * len(surfaces) + [math.log(0.04)] * len(slipping))
+    ref = _near_one(x0, n_lin)
     best, tried = None, []
     for scale in (1.0,) + KV_START_SCALES[: starts - 1]:
         x_start = np.clip(x0 + np.eye(len(x0))[0] * math.log(scale), lo, hi)
         sol = least_squares(lambda y: fun(y + ref), x_start - ref, bounds=(lo - ref, hi - ref), diff_step=DIFF_STEP,
-                            x_scale=1.0, xtol=1e-5, ftol=1e-6, max_nfev=max_nfev)
+                            x_scale=1.0, xtol=XTOL[start.form], ftol=1e-6, max_nfev=max_nfev)
         tried.append({"kv_start": float(np.exp(x_start[0])), "cost": float(sol.cost), "nfev": int(sol.nfev),
                       "status": int(sol.status)})
         if best is None or sol.cost < best.cost:
@@ -221,12 +274,13 @@ def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_
                "rms": float(np.sqrt(np.mean(best.fun ** 2))), "starts": tried}
 
 
-def _near_one(x0: np.ndarray) -> np.ndarray:
+def _near_one(x0: np.ndarray, n_lin: int = 1) -> np.ndarray:
     """The shift that puts fit_steady's variables near 1: ``y = x - shift``. A log constant starts at 1
     (shift: its start's log minus 1), so SciPy's step ``diff_step * |y|`` is about ``diff_step`` in the
-    log; the axle friction (index 1, linear) is 1 + its value in N m, a step of about ``diff_step`` N m."""
+    log; a linear one (indices 1 to ``n_lin``: the axle frictions and the speed shortfall) is 1 + its
+    value, a step of about ``diff_step`` N m or rad/s."""
     shift = x0 - 1.0
-    shift[1] = -1.0
+    shift[1 : 1 + n_lin] = -1.0
     return shift
 
 
@@ -248,15 +302,20 @@ def fit_transient(start: Params, recs: list[Recording], dead_times=None, ramp_ti
 
 def fit_surface(start: Params, surface: str, recs: list[Recording], duration: float = 2.5,
                 max_nfev: int = 20) -> tuple[Params, dict]:
-    """One surface's friction and rolling radius alone (the held-out surface), everything else held."""
+    """One surface's friction and rolling radius alone (the held-out surface), and in the v3 form its
+    axle friction, everything else held."""
     recs = [r for r in recs if r.surface == surface]
+    v3 = start.form == "v3"
 
     def unpack(x: np.ndarray) -> Params:
-        return replace(start, friction={**start.friction, surface: float(np.exp(x[0]))},
-                       rolling_radius={**start.rolling_radius, surface: float(np.exp(x[1]))})
+        p = replace(start, friction={**start.friction, surface: float(np.exp(x[0]))},
+                    rolling_radius={**start.rolling_radius, surface: float(np.exp(x[1]))})
+        return replace(p, axle_friction={**start.axle_friction, surface: float(x[2]) - 1.0}) if v3 else p
 
     x0 = np.log([start.friction.get(surface, 0.2), start.rolling_radius.get(surface, 0.039)])
     lo, hi = np.log([1e-3, 0.01]), np.log([1.5, 0.04])
+    if v3:  # 1 + the axle friction, so that SciPy's relative step is about DIFF_STEP N m (_near_one)
+        x0, lo, hi = np.append(x0, 1.0 + start.axle(surface)), np.append(lo, 1.0), np.append(hi, 1.0 + AXLE_MAX_V3)
     sol = least_squares(lambda x: steady_residuals(unpack(x), recs, duration), np.clip(x0, lo, hi), bounds=(lo, hi),
                         diff_step=DIFF_STEP, xtol=1e-4, ftol=1e-5, max_nfev=max_nfev)
     return unpack(sol.x), {"cost": float(sol.cost), "nfev": int(sol.nfev)}
@@ -281,13 +340,22 @@ def fit(recs: list[Recording], start: Params, duration: float = 2.5, dead_times=
 START = Params(servo_gain=1.46, current_offset=0.0013, current_per_speed=7e-4, dead_time=0.045, ramp_time=0.05,
                friction={"gray": 0.38, "green": 0.37, "brown": 0.155, "table": 0.077}, axle_friction=0.045,
                rolling_radius={"gray": 0.0306, "green": 0.021, "brown": 0.0349, "table": 0.0356})
+#: The v3 form's start: v2's preset with the speed shortfall at 1.6 rad/s at the shaft (the recorded
+#: deficit's intercept, 1.6-2.2 rad/s: assets/robotino/README.md) and the wheel friction split between the
+#: wheel and the axle (what a replay of the held-out runs put near the recorded tracking and response).
+START_V3 = Params(servo_gain=1.355, current_offset=0.001, current_per_speed=0.02, dead_time=0.06, ramp_time=0.025,
+                  friction={"gray": 0.25, "green": 0.25, "brown": 0.1, "table": 0.03},
+                  axle_friction={"gray": 0.15, "green": 0.15, "brown": 0.2, "table": 0.1}, speed_shortfall=0.1,
+                  rolling_radius={"gray": 0.0298, "green": 0.0208, "brown": 0.0343, "table": 0.0352})
 
 
 def params_to_json(p: Params) -> dict:
     return {"servo_gain": float(p.servo_gain), "current_offset": float(p.current_offset),
             "current_per_speed": float(p.current_per_speed), "dead_time": float(p.dead_time),
             "ramp_time": float(p.ramp_time), "friction": {k: float(v) for k, v in p.friction.items()},
-            "axle_friction": float(p.axle_friction),
+            "axle_friction": ({k: float(v) for k, v in p.axle_friction.items()} if isinstance(p.axle_friction, dict)
+                              else float(p.axle_friction)),
+            "speed_shortfall": float(p.speed_shortfall),
             "rolling_radius": {k: float(v) for k, v in p.rolling_radius.items()},
             "fixed": {"torque_constant": TORQUE_CONSTANT, "rotor_inertia": ROTOR_INERTIA, "torque_limit": TORQUE_LIMIT,
                       "integrator": INTEGRATOR, "setpoint_at": SETPOINT_AT, "timestep": 0.005,
@@ -298,8 +366,12 @@ def params_to_json(p: Params) -> dict:
 def params_from_json(d: dict) -> Params:
     return Params(servo_gain=d["servo_gain"], current_offset=d["current_offset"],
                   current_per_speed=d["current_per_speed"], dead_time=d["dead_time"], ramp_time=d["ramp_time"],
-                  friction=dict(d["friction"]), axle_friction=d.get("axle_friction", 0.0),
-                  rolling_radius=dict(d.get("rolling_radius", {})))
+                  friction=dict(d["friction"]), axle_friction=_axle_from_json(d.get("axle_friction", 0.0)),
+                  rolling_radius=dict(d.get("rolling_radius", {})), speed_shortfall=d.get("speed_shortfall", 0.0))
+
+
+def _axle_from_json(value):
+    return {k: float(v) for k, v in value.items()} if isinstance(value, dict) else float(value)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -320,9 +392,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--starts", type=int, default=4, help="stage 1's starts (fit_steady: kv scaled by KV_START_SCALES)")
     parser.add_argument("--cost-of", type=Path, nargs="+", default=[], metavar="FIT_JSON",
                         help="also record the steady cost of these fits' constants on the same training runs")
-    parser.add_argument("--start", type=Path, help="start from this fit.json's constants (default: START)")
+    parser.add_argument("--start", type=Path, help="start from this fit.json's constants (default: START, or START_V3)")
+    parser.add_argument("--form", choices=FORMS, default="v2",
+                        help="the drive form: v2 (one axle friction, no speed shortfall; default) or v3 (an axle "
+                             "friction per floor and a speed shortfall)")
     args = parser.parse_args(argv)
-    start = START if args.start is None else params_from_json(json.loads(args.start.read_text())["params"])
+    default = START_V3 if args.form == "v3" else START
+    start = default if args.start is None else params_from_json(json.loads(args.start.read_text())["params"])
+    start = as_form(start, args.form)
     t0 = time.time()
     train = [r for s in data.SURFACES for r in data.load_surface(s) if data.split_of(r) == "train"]
     if not 1 <= args.starts <= MAX_STARTS:
@@ -336,7 +413,7 @@ def main(argv: list[str] | None = None) -> None:
     own = [r for r in data.load_surface(data.HELDOUT_SURFACE) if data.split_of(r) == "heldout-surface"]
     p, info["heldout_surface"] = fit_surface(p, data.HELDOUT_SURFACE, own)
     print(f"{data.HELDOUT_SURFACE} friction from its own training runs: {p.friction[data.HELDOUT_SURFACE]:.4f} N m")
-    out = {"params": params_to_json(p), "info": info, "max_nfev": args.max_nfev, "starts": args.starts, "costs_of": costs_of, "start": params_to_json(start), "train_runs": [r.name for r in train],
+    out = {"params": params_to_json(p), "form": p.form, "info": info, "max_nfev": args.max_nfev, "starts": args.starts, "costs_of": costs_of, "start": params_to_json(start), "train_runs": [r.name for r in train],
            "heldout_surface_runs": [r.name for r in own], "seconds": time.time() - t0, "versions": library_versions()}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1))

@@ -1,11 +1,12 @@
-"""The v2 drive's convergence: each floor's preset at its own timestep against a fine reference, and speed.
+"""An identified drive's convergence (v2, v3): each floor's preset at its own timestep against a fine reference, and speed.
 
     python -m benchmarks.identify.v2_checks                      # 4 floors, seeds 0-2, against 0.25 ms
+    python -m benchmarks.identify.v2_checks --drive v3 --out results/identify/v3_checks.json   # v3's presets
     python -m benchmarks.identify.v2_checks --surfaces brown --seeds 0 --epochs 50 --box-epochs 0 \\
         --speed-timesteps                                        # one floor, quick, no speed run
     python -m benchmarks.identify.v2_checks --merge a.json b.json --out all.json   # floors run apart
 
-Per floor (``robotino_env.drive.DRIVES_V2``), at the preset's timestep (or ``--timesteps``) and at
+Per floor (``robotino_env.drive.SURFACE_DRIVES[--drive]``, v2's ``DRIVES_V2`` by default), at the preset's timestep (or ``--timesteps``) and at
 ``--reference`` (0.25 ms: 1 ms is itself not converged for a stiff servo, so it would bias the
 comparison), on a free floor (``benchmarks.drive``, sensor noise off): the switch peaks, the
 forward and stall currents of the driven motors, and per seed the mean utility and each utility
@@ -32,7 +33,7 @@ import numpy as np
 from benchmarks import drive as bd
 from benchmarks.common import library_versions
 from robotino_env import RobotinoBoxEnv
-from robotino_env.drive import DRIVES_V2, V2_SURFACES, Drive
+from robotino_env.drive import SURFACE_DRIVES, V2_SURFACES, Drive
 
 REFERENCE = 0.00025  # s
 FREE_TOLERANCE, BOX_TOLERANCE = 3.0, 5.0  # % (the targets)
@@ -97,6 +98,8 @@ def merge(paths: list[Path], out: Path) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(prog="python -m benchmarks.identify.v2_checks", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--drive", default="v2", choices=list(SURFACE_DRIVES),
+                   help="whose floor presets: v2 (RobotinoBox-v2, the default) or v3")
     p.add_argument("--surfaces", nargs="+", default=list(V2_SURFACES), choices=list(V2_SURFACES),
                    help="the floors (default: all four)")
     p.add_argument("--timesteps", type=float, nargs="*", default=None, help="default: each preset's own")
@@ -119,7 +122,7 @@ def main(argv: list[str] | None = None) -> dict:
         p.error("give positive --epochs, --speed-epochs, --speed-rounds and a --box-epochs of 0 or more")
     floors = {}
     for surface in a.surfaces:
-        drive = DRIVES_V2[surface]
+        drive = SURFACE_DRIVES[a.drive][surface]
         timesteps = a.timesteps or [drive.timestep]
         t0 = time.time()
         ref = quantities(drive, a.reference, a.seeds, a.epochs, a.box_epochs)
@@ -138,7 +141,7 @@ def main(argv: list[str] | None = None) -> dict:
         from benchmarks.speed import EnvSpeedArgs, env_speed
 
         sp = env_speed(EnvSpeedArgs(epochs=a.speed_epochs, rounds=a.speed_rounds,
-                                    timesteps=tuple(a.speed_timesteps), drives=("v2", "v1")))
+                                    timesteps=tuple(a.speed_timesteps), drives=(a.drive, "v1")))
         for r in sp["results"]:
             print(f"{r['env']} {r['timestep'] * 1000:g} ms: {r['env_epochs_per_s']:.0f} epochs/s, "
                   f"{r['real_time_factor']:.0f}x real time, to mj_step {r['ratio_to_mj_step']:.3f}")

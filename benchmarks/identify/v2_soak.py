@@ -1,7 +1,8 @@
-"""Soak RobotinoBox-v2: many random epochs on every floor, counting refusals and non-finite values.
+"""Soak RobotinoBox-v2 (or v3): many random epochs on every floor, counting refusals and non-finite values.
 
     python -m benchmarks.identify.v2_soak                       # 1e5 epochs on each of the 4 floors
     python -m benchmarks.identify.v2_soak --epochs 2000 --surfaces table
+    python -m benchmarks.identify.v2_soak --drive v3 --out results/identify/v3_soak.json
 
 Each floor's preset in the default box, sensor noise on, uniformly random actions; an episode is the
 registered 9,600 epochs, then a reset to a seeded random pose. A ``SimulationError`` is counted and
@@ -22,14 +23,14 @@ import numpy as np
 
 from benchmarks.common import library_versions
 from robotino_env import RobotinoBoxEnv, SimulationError
-from robotino_env.drive import V2_SURFACES
+from robotino_env.drive import SURFACE_DRIVES, V2_SURFACES
 
 EPISODE = 9600
 
 
-def soak(surface: str, epochs: int, seed: int, report=None, every: int = 5000) -> dict:
-    """``epochs`` random epochs on ``surface``: counts of refusals and non-finite values."""
-    env = RobotinoBoxEnv(drive="v2", surface=surface)
+def soak(surface: str, epochs: int, seed: int, report=None, every: int = 5000, drive: str = "v2") -> dict:
+    """``epochs`` random epochs on ``surface`` of ``drive``'s presets: counts of refusals and non-finite values."""
+    env = RobotinoBoxEnv(drive=drive, surface=surface)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     out = {"surface": surface, "epochs": 0, "refusals": 0, "non_finite": 0, "episodes": 1, "first_problem": None,
@@ -61,6 +62,8 @@ def soak(surface: str, epochs: int, seed: int, report=None, every: int = 5000) -
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(prog="python -m benchmarks.identify.v2_soak", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--drive", default="v2", choices=list(SURFACE_DRIVES),
+                   help="whose floor presets: v2 (RobotinoBox-v2, the default) or v3")
     p.add_argument("--surfaces", nargs="+", default=list(V2_SURFACES), choices=list(V2_SURFACES),
                    help="the floors (default: all four)")
     p.add_argument("--epochs", type=int, default=100_000, help="random epochs per floor (default 100000)")
@@ -69,7 +72,10 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--out", type=Path, default=Path("results/identify/v2_soak.json"),
                    help="the JSON file written (default results/identify/v2_soak.json)")
     a = p.parse_args(argv)
-    result = {"config": {"surfaces": a.surfaces, "epochs": a.epochs, "seed": a.seed}, "floors": {},
+    config = {"surfaces": a.surfaces, "epochs": a.epochs, "seed": a.seed}
+    if a.drive != "v2":  # v2's committed record has no drive key
+        config["drive"] = a.drive
+    result = {"config": config, "floors": {},
               "versions": library_versions()}
     a.out.parent.mkdir(parents=True, exist_ok=True)
 
@@ -79,7 +85,7 @@ def main(argv: list[str] | None = None) -> dict:
         a.out.write_text(json.dumps(result, indent=1))
 
     for s in a.surfaces:
-        write(soak(s, a.epochs, a.seed, report=write, every=a.every))
+        write(soak(s, a.epochs, a.seed, report=write, every=a.every, drive=a.drive))
         print(json.dumps(result["floors"][s]), flush=True)
     return result
 

@@ -91,13 +91,15 @@ class Cell:
 
 
 _SQRT2 = math.sqrt(2.0)
+#: the versions with a floor (``surface=``), so with the floor factor
+FLOOR_ENVS = ("RobotinoBox-v2", "RobotinoBox-v3")
 #: the drive factor's other level: the version before the study's own (v0's: v1)
-_OTHER_DRIVE = {"RobotinoBox-v2": "RobotinoBox-v1", "RobotinoBox-v1": "RobotinoBox-v0", "RobotinoBox-v0": "RobotinoBox-v1"}
+_OTHER_DRIVE = {"RobotinoBox-v3": "RobotinoBox-v2", "RobotinoBox-v2": "RobotinoBox-v1", "RobotinoBox-v1": "RobotinoBox-v0", "RobotinoBox-v0": "RobotinoBox-v1"}
 
 
 def study(env_id: str = PUBLISHED_ENV, surface: str | None = None) -> tuple[Cell, dict[str, dict[str, Cell]]]:
-    """The study's default cell and factors around ``env_id`` on ``surface`` (RobotinoBox-v2's floor, or
-    None): every cell is the default cell with one thing changed; the drive factor sets the version
+    """The study's default cell and factors around ``env_id`` on ``surface`` (RobotinoBox-v2's or -v3's
+    floor, or None): every cell is the default cell with one thing changed; the drive factor sets the version
     before (:data:`_OTHER_DRIVE`, on its own floor). ``study()`` is the published RobotinoBox-v1 study."""
     floor = (("surface", surface),) if surface is not None else ()
     base = Cell(env_id=env_id, env_kwargs=floor)
@@ -122,7 +124,7 @@ def study(env_id: str = PUBLISHED_ENV, surface: str | None = None) -> tuple[Cell
                   "2x area": cell((("arena_size", (round(1.5 * _SQRT2, 4), round(0.9 * _SQRT2, 4))),))},
         "drive": {version: base, other.rsplit("-", 1)[-1]: Cell(env_id=other)},
     }
-    if env_id == "RobotinoBox-v2":  # the floor factor: the same cell on each recorded floor
+    if env_id in FLOOR_ENVS:  # the floor factor: the same cell on each recorded floor
         from robotino_env.drive import V2_DEFAULT_SURFACE, V2_SURFACES
 
         own = surface or V2_DEFAULT_SURFACE
@@ -546,6 +548,13 @@ def plot_curves(result: dict[str, Any], path: Path, n: int = 4) -> Path:
     return save_figure(fig, path)
 
 
+def record_cell(record: dict[str, Any]) -> dict[str, Any]:
+    """The cell of a weighting run record (its ``config["cell"]``; a record's config may be stored as
+    the repr of a dict, which is read as a Python literal, never evaluated)."""
+    config = record["config"]
+    return (ast.literal_eval(config) if isinstance(config, str) else config)["cell"]
+
+
 def stored_settings(out: Path) -> dict[str, Any]:
     """What a folder's ``weighting.json`` says its study was (env, floor, factors, seeds, minutes, level),
     for ``--replot``; ``{}`` where there is none. A record older than the env field was made on the
@@ -562,8 +571,7 @@ def stored_settings(out: Path) -> dict[str, Any]:
     env_id = config.get("env_id") or stored.get("env_id")
     if env_id is None:
         for path in sorted((out / "runs").glob("weighting__default__*.json"))[:1]:
-            config = json.loads(path.read_text())["config"]
-            env_id = (ast.literal_eval(config) if isinstance(config, str) else config)["cell"]["env_id"]
+            env_id = record_cell(json.loads(path.read_text()))["env_id"]
     got["env_id"] = env_id or PUBLISHED_ENV
     surface = config.get("surface", stored.get("surface"))
     if surface is not None:

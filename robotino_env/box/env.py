@@ -60,9 +60,9 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     The MJCF model is ``assets/robotino/scene.xml`` (robot in ``robotino.xml``); its README gives the
     sources and every measured figure of the drive. Each omniwheel is a sphere on a ball joint, driven
     by a velocity servo about the hull-fixed axle, so the free rotation about the drive direction
-    plays the passive rollers. The drive (``robotino_env.drive``): v2, the default, is identified on a
-    real Robotino's recordings: a dead time and a short ramp before each wheel's velocity servo,
-    the floor's rolling resistance and slip, currents set by the floor rather than by the speed
+    plays the passive rollers. The drive (``robotino_env.drive``): v3, the default, and v2 are
+    identified on a real Robotino's recordings: a dead time before each wheel's velocity servo, the
+    floor's rolling resistance and slip, currents set by the floor rather than by the speed
     (``surface=``, brown by default; Version History). v1 has the real drive's shape (set-points
     flattened by a 0.3 s smoothstep, then a proportional velocity servo, kv 0.5 N m s/rad, torque
     limit 0.8 N m, under Euler; a no-load current that grows with the speed), with constants
@@ -129,8 +129,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     | ``arena_size`` | (1.5, 0.9) | interior length (x) and width (y), m (**choice**: both end walls within IR range across the short side) |
     | ``speed`` | 0.15 | set-point, m/s (AUTHORS: 150 mm/s); at most what the servos' ctrlrange commands, 0.4 m/s |
     | ``epoch_duration``, ``sample_rate`` | 0.5, 10.0 | s per epoch, samples per s; a whole number of samples, at most 100,000 physics steps an epoch |
-    | ``drive`` | "v2" | "v2", "v1", "v0" or a ``Drive``; ``ramp_time`` (s, with the dead time at most the epoch) and ``torque_limit`` (N m, in (0, 2]) override its values |
-    | ``surface`` | None | the floor of ``drive="v2"``: "gray", "green", "brown", "table" (None: brown) |
+    | ``drive`` | "v3" | "v3", "v2", "v1", "v0" or a ``Drive``; ``ramp_time`` (s, with the dead time at most the epoch) and ``torque_limit`` (N m, in (0, 2]) override its values |
+    | ``surface`` | None | the floor of ``drive="v3"`` or ``"v2"``: "gray", "green", "brown", "table" (None: brown) |
     | ``timestep`` | the drive's, 5 ms | in [0.1 ms, 10 ms], ``1 / (sample_rate * timestep)`` whole (model README, "The timestep bound") |
     | ``sensor_noise`` | True | Gaussian noise per sample: ``ir_noise`` 0.10 (relative), ``current_noise`` 0.02 A, ``accel_noise`` 0.05 m/s^2 (**choice**) |
     | ``current_offset``, ``torque_constant`` | the drive's | A in [0, 2]; N m/A > 0 |
@@ -163,7 +163,15 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     the origin, which would teleport the robot).
 
     ## Version History
-    - v2 (the default): the drive identified on a real Robotino's recordings (constants and figures:
+    - v3 (the default): v2's drive form and its sourced and chosen constants, refit on the same
+      recordings with two more constants: each floor's own axle friction, what a turning wheel loses
+      on that floor whatever the direction of the body's motion (in its current and its set-point, not
+      in the physics), and a speed shortfall shared by every floor (fitted near nothing). A slow motor
+      (a fourth of the set speed) then draws and falls short as the recorded ones do; the wheels'
+      physical dry friction is smaller (brown 0.039 against 0.163 N m), and the set-point steps after
+      a 70 ms dead time. Timesteps: brown 4 ms, the table 2.5 ms (at 5 ms they are 8-9 % off a
+      0.25 ms reference), the carpets 1.25 ms. Figures: ``assets/robotino/README.md``, "The v3 drive".
+    - v2: the drive identified on a real Robotino's recordings (constants and figures:
       ``assets/robotino/README.md``), one preset per recorded floor, ``surface=`` "gray", "green"
       (carpets), "brown" (the default: the only floor whose free driving lies between the AUTHORS'
       0.33 / 0.67 A current splits) or "table". Against v1: a dead time before a shorter ramp, the
@@ -202,7 +210,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         width: int = 480,
         height: int = 360,
         xml_file: str | Path | None = None,
-        drive: str | Drive = "v2",
+        drive: str | Drive = "v3",
         ramp_time: float | None = None,
         torque_limit: float | None = None,
         surface: str | None = None,

@@ -1,7 +1,7 @@
 """A RobotinoBox simulation that speaks the Robotino's REST API: the twin of a real robot.
 
     python -m robotino_env.twin --port 8080 [--time-scale 1.0] [--clock wall|lockstep]
-                                [--env RobotinoBox-v2] [--env-kwargs JSON] [--seed S]
+                                [--env RobotinoBox-v3] [--env-kwargs JSON] [--seed S]
                                 [--host 127.0.0.1] [--token TOKEN]
 
 The robot's endpoints (``robotino_env.rest``) live under ``/data/``; the simulation's own

@@ -1,8 +1,9 @@
 """Make ``env_trajectories.npz``: what each RobotinoBox version did, epoch by epoch, for a fixed seed.
 
 v0's and v1's were written with the env code of commit 7560662 (the code the published v0 figures
-and the v1 runs of ``assets/data`` were made with); v2's were added to the file with the code that
-registered v2, v0's and v1's arrays left as they were:
+and the v1 runs of ``assets/data`` were made with); v2's and then v3's were added to the file with the
+code that registered them, the arrays already in the file left as they were (a version the file holds
+is never written again):
 
     python tests/data/make_env_trajectories.py tests/data/env_trajectories.npz
 
@@ -40,8 +41,14 @@ def trajectory(env_id: str) -> dict[str, np.ndarray]:
 
 
 if __name__ == "__main__":
-    out = {}
+    from pathlib import Path
+
+    path = Path(sys.argv[1])
+    out = dict(np.load(path)) if path.exists() else {}
     for env_id in robotino_env.ENV_IDS:
+        if f"{env_id}/actions" in out:
+            continue
+        print("adding", env_id)
         for key, value in trajectory(env_id).items():
             out[f"{env_id}/{key}"] = value
     np.savez_compressed(sys.argv[1], **out)

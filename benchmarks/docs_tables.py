@@ -241,8 +241,14 @@ def identify_section(folder: Path, records: Records) -> list[str]:
         ref = c["config"]["reference"] * 1000
         box = (f" and in the default box ({c['config']['box_epochs']} random actions per seed)" if c["config"]["box_epochs"]
                else " (no box runs)")
-        command = "python -m benchmarks.identify.v2_checks" + (f" --drive {drive}" if drive != "v2" else "") + (
-            f" --epochs {c['config']['epochs']} --box-epochs 0" if not c["config"]["box_epochs"] else "")
+        surfaces = list(c["floors"])  # a merged record keeps its first part's config
+        command = ("python -m benchmarks.identify.v2_checks" + (f" --drive {drive}" if drive != "v2" else "")
+                   + (f" --surfaces {' '.join(surfaces)}" if len(surfaces) < 4 else "")
+                   + (f" --timesteps {' '.join(f'{t:g}' for t in c['config']['timesteps'])}"
+                      if c["config"].get("timesteps") else "")
+                   + (f" --seeds {' '.join(map(str, c['config']['seeds']))}" if c["config"]["seeds"] != [0, 1, 2] else "")
+                   + (f" --epochs {c['config']['epochs']}" if c["config"]["epochs"] != 400 else "")
+                   + (" --box-epochs 0" if not c["config"]["box_epochs"] else ""))
         lines += [f"### Convergence of each floor's preset, RobotinoBox-{drive}"
                   + (f", {c['config']['epochs']} epochs a seed" if c["config"]["epochs"] != 400 else ""), "",
                   f"From `{records.shown(checks)}`: RobotinoBox-{drive}, each floor's preset at its own timestep "
@@ -380,7 +386,8 @@ def memory_rows(rec: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def soak_rows(rec: dict[str, Any]) -> list[tuple[str, str]]:
-    return [(f"{s}: {f['epochs']:,} random epochs", f"{f['refusals']} refusals, {f['non_finite']} non-finite, "
+    drive = (rec.get("config") or {}).get("drive", "v2")  # v2's record predates the option
+    return [(f"RobotinoBox-{drive}, {s}: {f['epochs']:,} random epochs", f"{f['refusals']} refusals, {f['non_finite']} non-finite, "
              f"{f['episodes']} episodes; {f['seconds']:,.0f} s ({f['epochs'] / f['seconds']:,.0f} epochs/s)")
             for s, f in rec["floors"].items()]
 

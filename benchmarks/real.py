@@ -81,6 +81,10 @@ OPTION_NAMES = {name: "--" + name.replace("_", "-") for name in SETTINGS}
 TOKEN_VARIABLE = "ROBOTINO_TWIN_TOKEN"
 
 
+#: The twin's env in ``speed``: RobotinoBox-v1, the twin's env when the committed speed records
+#: (assets/data/real/speed*.json) were made, so that the command times what they time.
+SPEED_TWIN_ENV = "RobotinoBox-v1"
+
 def make_env(cfg: dict[str, Any]) -> gym.Env:
     import robotino_env  # noqa: F401
 
@@ -455,24 +459,25 @@ def speed(port: int, seconds: float = 5.0, x10_epochs: int = 100, x1_epochs: int
     from robotino_env.real import RobotinoRealEnv
     from robotino_env.twin import start_twin
 
-    res: dict[str, Any] = {"versions": library_versions(), "cpus": os.cpu_count()}
+    # the twin's env is named, so that the env's default moving on does not change what this times
+    res: dict[str, Any] = {"versions": library_versions(), "cpus": os.cpu_count(), "twin_env": SPEED_TWIN_ENV}
     try:
         res["loadavg"] = os.getloadavg()
     except OSError:
         pass
-    srv = start_twin(port=port, clock="lockstep", seed=0)
+    srv = start_twin(port=port, clock="lockstep", seed=0, env_id=SPEED_TWIN_ENV)
     try:
         res.update(_gets_and_epochs(srv.port, seconds))  # the twin in this process: one GIL for both
     finally:
         srv.close()
-    proc, tport = _twin_process("--clock", "lockstep", "--seed", "0")
+    proc, tport = _twin_process("--clock", "lockstep", "--seed", "0", "--env", SPEED_TWIN_ENV)
     try:
         res["twin_process"] = _gets_and_epochs(tport, seconds, pid=proc.pid)
     finally:
         proc.terminate()
         proc.wait(timeout=10)
     for scale, epochs in ((1.0, x1_epochs), (10.0, x10_epochs)):
-        srv = start_twin(port=port, clock="wall", time_scale=scale, seed=0)
+        srv = start_twin(port=port, clock="wall", time_scale=scale, seed=0, env_id=SPEED_TWIN_ENV)
         try:
             env = RobotinoRealEnv("127.0.0.1", srv.port, currents="sim", time_scale=scale)
             env.reset(seed=0)

@@ -110,7 +110,7 @@ def vector_speed(args: VectorSpeedArgs) -> dict:
             env.reset(seed=args.seed + i)
         sync = gym.vector.SyncVectorEnv([lambda: gym.make("RobotinoBox-v1")] * n)
         sync.reset(seed=args.seed)
-        vecs = {t: RobotinoBoxVectorEnv(n, nthread=t) for t in args.threads}
+        vecs = {t: RobotinoBoxVectorEnv(n, nthread=t, drive="v1") for t in args.threads}  # the singles' drive
         for v in vecs.values():
             v.reset(seed=args.seed)
 

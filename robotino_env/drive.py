@@ -311,8 +311,10 @@ V3_FIT = {
 }
 #: Each floor's physics timestep on v3 (s). v3's wheels carry less dry friction than v2's (the axle
 #: friction, which only reads out and shortens the set-point, took its place), and at 5 ms brown and the
-#: table are 8.4 / 9.2 % off 0.25 ms in ``motor_inc``; brown converges at 4 ms, the table at 2.5 ms; the
-#: carpets stay at v2's 1.25 ms. Figures: assets/robotino/README.md, "The v3 drive".
+#: table are 8.0 / 9.2 % off 0.25 ms in ``motor_inc``; brown converges at 4 ms, the table at 2.5 ms; the
+#: carpets stay at v2's 1.25 ms. Figures: assets/robotino/README.md, "The v3 drive". A set-point
+#: steps at the first physics step that starts at or after the 70 ms dead time: at 4 ms (brown) that
+#: is 72 ms, on the other floors 70 ms.
 V3_TIMESTEP = {"gray": 0.00125, "green": 0.00125, "brown": 0.004, "table": 0.0025}
 
 #: RobotinoBox-v3: v2's drive form and sourced and chosen constants, refit with an axle friction per floor

@@ -487,3 +487,44 @@ def test_fit_steady_steps_about_one_percent_in_every_constant(monkeypatch):
     assert got.current_offset == pytest.approx(0.02)  # the least squares' I0 for a gap of 0.02 A
     with pytest.raises(ValueError, match="starts must be 1 to 4"):
         fit.fit_steady(start, [rec], starts=5)
+
+
+def _worst_row(floor: str, ts: str, row: dict) -> str:
+    """A row of the model README's v3 convergence table, from a v2_checks record's floor and timestep."""
+    fo, bo = row["percent_off"]["free"], row["percent_off"]["box"]
+    wf, wb = max(fo, key=lambda k: abs(fo[k])), max(bo, key=lambda k: abs(bo[k]))
+    ok = lambda v, t: "met" if abs(v) <= t else "**missed**"  # noqa: E731
+    return (f"| {floor} | {float(ts) * 1000:g} ms | {fo[wf]:+.2f} % | {wf} | {bo[wb]:+.2f} % | {wb} | "
+            f"{ok(fo[wf], 3)} / {ok(bo[wb], 5)} |")
+
+
+def test_the_model_readmes_v3_figures_are_the_committed_records():
+    """The model README's v3 convergence table is v3_checks.json's worst values; the figures quoted in
+    "Timesteps" and for the carpets are those of v3_checks_timesteps*.json and v3_checks_carpets_1600.json;
+    the speed rows are v3_speed.json's and the soak rows v3_soak.json's."""
+    identify = ROOT / "assets" / "data" / "identify"
+    readme = " ".join((ROOT / "assets" / "robotino" / "README.md").read_text().split())
+    section = readme.split("### The v3 drive", 1)[1].split("## The utility's acceleration unit", 1)[0]
+    load = lambda name: json.loads((identify / name).read_text())  # noqa: E731
+    checks = load("v3_checks.json")
+    for floor, f in checks["floors"].items():
+        (ts, row), = f["timesteps"].items()
+        assert _worst_row(floor, ts, row) in section, floor
+    steps = load("v3_checks_timesteps.json")["floors"]
+    worst = lambda f, ts: f"{steps[f]['timesteps'][ts]['worst_free']:.2f} %"  # noqa: E731
+    assert (f"At 5 ms brown is {worst('brown', '0.005')} and the table {worst('table', '0.005')} off" in section)
+    assert (f"At 4 ms brown is {worst('brown', '0.004')} off, the table {worst('table', '0.004')}; at 2.5 ms they "
+            f"are {worst('brown', '0.0025')[:-2]} % and {worst('table', '0.0025')}") in section
+    carpets = load("v3_checks_timesteps_carpets.json")["floors"]
+    assert f"({carpets['gray']['timesteps']['0.001']['percent_off']['free']['motor_inc/seed1']:.2f} %, seed 1;" in section
+    assert f"({-carpets['green']['timesteps']['0.001']['percent_off']['free']['stall_current']:.2f} % at 1 ms" in section
+    long = load("v3_checks_carpets_1600.json")["floors"]
+    for floor in ("gray", "green"):
+        off = long[floor]["timesteps"]["0.00125"]["percent_off"]["free"]
+        rnd = max((k for k in off if "/seed" in k), key=lambda k: abs(off[k]))
+        assert f"{floor} {off[rnd]:+.2f} %" in section, floor
+    for r in load("v3_speed.json")["results"]:
+        assert (f"| {r['env']} | {r['timestep'] * 1000:g} ms | {r['env_epochs_per_s']:.0f} | "
+                f"{r['real_time_factor']:.0f}x |") in section
+    for floor, f in load("v3_soak.json")["floors"].items():
+        assert f"| {floor} |" in section and f"{f['epochs']:,} of 100,000 | {f['refusals']} | {f['non_finite']} |" in section

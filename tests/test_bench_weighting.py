@@ -369,7 +369,8 @@ def test_the_study_around_a_v2_floor_has_the_same_cells_on_that_floor(tmp_path):
             cli.parse_weighting(["weighting", *bad])
     # v3: the same study, its drive factor against v2, the floor factor on v3's floors
     base3, factors3 = W.study("RobotinoBox-v3", "table")
-    assert factors3["drive"] == {"v3": base3, "v2": W.Cell(env_id="RobotinoBox-v2")}
+    assert factors3["drive"] == {"v3": base3, "v2": W.Cell(env_id="RobotinoBox-v2", env_kwargs=(("surface", "table"),))}
+    assert W.study("RobotinoBox-v3")[1]["drive"]["v2"] == W.Cell(env_id="RobotinoBox-v2")  # no floor given: each default
     assert factors3["floor"]["gray"] == W.Cell(env_id="RobotinoBox-v3", env_kwargs=(("surface", "gray"),))
     assert factors3["floor"]["table"] is base3 and base3.env_kwargs == (("surface", "table"),)
     parsed, _ = cli.parse_weighting(["weighting", "--env", "RobotinoBox-v3", "--surface", "green"])

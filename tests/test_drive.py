@@ -227,3 +227,32 @@ def test_v1_an_airborne_wheel_oscillates_at_5_ms_and_not_at_1_ms():
         spread[ts] = float(np.ptp(speeds[:, 0]))
     assert spread[0.005] > 10.0  # between the torque limits: +-6.6 rad/s around a 3.25 rad/s set-point
     assert spread[0.001] < 0.01  # steady
+
+
+def test_a_speed_shortfall_alone_reaches_the_servos_of_the_env_and_the_vector_env():
+    """A drive with a speed shortfall and no axle friction: driving forward on a free floor, each
+    driven wheel turns 0.25 rad/s slower than v1's (the servo's set-point is shortened, v1's load is
+    next to nothing), the idle one not at all; the vector env runs the same numbers."""
+    from robotino_env.drive import DRIVE_V1
+    from robotino_env.vector import RobotinoBoxVectorEnv
+
+    short = DRIVE_V1.with_overrides(speed_shortfall=0.25)
+    speeds = {}
+    for name, d in (("v1", DRIVE_V1), ("short", short)):
+        env = RobotinoBoxEnv(drive=d, sensor_noise=False, arena_size=(8.0, 8.0))
+        env.reset(seed=0, options={"pose": (0.0, 0.0, 0.0)})
+        for _ in range(4):
+            env.step(0)
+        speeds[name] = np.abs(env.data.sensordata[16:19].copy())  # the wheel speeds, rad/s at the wheel
+    assert speeds["v1"][[0, 2]] == pytest.approx([3.25, 3.25], abs=0.1)
+    np.testing.assert_allclose(speeds["v1"][[0, 2]] - speeds["short"][[0, 2]], 0.25, atol=0.01)
+    assert speeds["v1"][1] < 0.01 and speeds["short"][1] < 0.01
+    vec = RobotinoBoxVectorEnv(2, nthread=1, max_episode_steps=None, drive=short, sensor_noise=False)
+    singles = [RobotinoBoxEnv(drive=short, sensor_noise=False) for _ in range(2)]
+    obs = vec.reset(seed=[3, 9])[0]
+    for i, (e, s) in enumerate(zip(singles, (3, 9))):
+        np.testing.assert_array_equal(obs[i], e.reset(seed=s)[0])
+    for a in np.random.default_rng(1).choice(4, (12, 2)):
+        obs = vec.step(a)[0]
+        for i, e in enumerate(singles):
+            np.testing.assert_array_equal(obs[i], e.step(int(a[i]))[0])

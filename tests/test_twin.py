@@ -25,7 +25,7 @@ def twin():
     server.close()
 
 
-@pytest.mark.parametrize("drive", ["v1", "v2"])
+@pytest.mark.parametrize("drive", ["v1", "v2", "v3", "v1+shortfall"])
 def test_lockstep_samples_are_robotinobox_steps(drive):
     """Commands at epoch boundaries, re-sent every sample: the twin's samples are RobotinoBox's.
 
@@ -35,6 +35,10 @@ def test_lockstep_samples_are_robotinobox_steps(drive):
     identified drive (v2) waits a dead time before its ramp: the twin shares the env's ramp, dead time
     included.
     """
+    if drive == "v1+shortfall":  # a speed shortfall alone (no axle friction) still shortens the servos' set-points
+        from robotino_env.drive import DRIVE_V1
+
+        drive = DRIVE_V1.with_overrides(speed_shortfall=0.25)
     sim = TwinSimulation("RobotinoBox-v1", env_kwargs={"drive": drive}, clock="lockstep", seed=11)
     box = gym.make("RobotinoBox-v1", drive=drive).unwrapped
     box.reset(seed=11)

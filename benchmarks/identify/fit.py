@@ -393,13 +393,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--cost-of", type=Path, nargs="+", default=[], metavar="FIT_JSON",
                         help="also record the steady cost of these fits' constants on the same training runs")
     parser.add_argument("--start", type=Path, help="start from this fit.json's constants (default: START, or START_V3)")
-    parser.add_argument("--form", choices=FORMS, default="v2",
-                        help="the drive form: v2 (one axle friction, no speed shortfall; default) or v3 (an axle "
-                             "friction per floor and a speed shortfall)")
+    parser.add_argument("--form", choices=FORMS,
+                        help="the drive form: v2 (one axle friction, no speed shortfall) or v3 (an axle friction per "
+                             "floor and a speed shortfall); default: --start's form, else v2")
     args = parser.parse_args(argv)
-    default = START_V3 if args.form == "v3" else START
-    start = default if args.start is None else params_from_json(json.loads(args.start.read_text())["params"])
-    start = as_form(start, args.form)
+    if args.start is None:
+        start = START_V3 if args.form == "v3" else START
+    else:
+        start = params_from_json(json.loads(args.start.read_text())["params"])
+    start = as_form(start, args.form or start.form)
     t0 = time.time()
     train = [r for s in data.SURFACES for r in data.load_surface(s) if data.split_of(r) == "train"]
     if not 1 <= args.starts <= MAX_STARTS:

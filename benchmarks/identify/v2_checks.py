@@ -16,7 +16,7 @@ and two timesteps' paths part, so fewer epochs leave the means to chance); in th
 the same means over ``--box-epochs`` random actions from a seeded random pose (wall contacts part
 the two paths, so the box needs more epochs and gets 5 % of room instead of 3 %). Each value is
 given as its difference to the reference in %; ``worst`` is the largest magnitude per floor, of the
-free floor and of the box. Speed (``benchmarks.speed env``) for v2 (its default floor) and v1 at
+free floor and of the box. Speed (``benchmarks.speed env``) for the drive (its default floor) and v1 at
 ``--speed-timesteps``, in one run: comparable with each other, their absolute values only on an
 idle machine.
 """
@@ -112,10 +112,11 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--speed-epochs", type=int, default=400, help="speed run: epochs per round (default 400)")
     p.add_argument("--speed-rounds", type=int, default=3,
                    help="speed run: interleaved rounds, medians reported (default 3)")
-    p.add_argument("--out", type=Path, default=Path("results/identify/v2_checks.json"),
-                   help="the JSON file written (default results/identify/v2_checks.json)")
+    p.add_argument("--out", type=Path,
+                   help="the JSON file written (default results/identify/<drive>_checks.json)")
     p.add_argument("--merge", type=Path, nargs="+", help="join these outputs' floors (and speed) into --out; runs nothing")
     a = p.parse_args(argv)
+    a.out = a.out or Path(f"results/identify/{a.drive}_checks.json")
     if a.merge:
         return merge(a.merge, a.out)
     if a.epochs < 1 or a.box_epochs < 0 or a.speed_epochs < 1 or a.speed_rounds < 1:

@@ -69,9 +69,10 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--epochs", type=int, default=100_000, help="random epochs per floor (default 100000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the actions and the resets (default 0)")
     p.add_argument("--every", type=int, default=5000, help="write the progress every this many epochs")
-    p.add_argument("--out", type=Path, default=Path("results/identify/v2_soak.json"),
-                   help="the JSON file written (default results/identify/v2_soak.json)")
+    p.add_argument("--out", type=Path,
+                   help="the JSON file written (default results/identify/<drive>_soak.json)")
     a = p.parse_args(argv)
+    a.out = a.out or Path(f"results/identify/{a.drive}_soak.json")
     config = {"surfaces": a.surfaces, "epochs": a.epochs, "seed": a.seed}
     if a.drive != "v2":  # v2's committed record has no drive key
         config["drive"] = a.drive

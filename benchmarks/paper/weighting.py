@@ -24,8 +24,9 @@ The factors (:data:`FACTORS`):
 - ``arena``: the default 1.5 x 0.9 m box and one of twice its area (each side x sqrt 2; the area the
   robot's centre can reach grows 2.6 times; from the middle no wall is then within IR range: the long walls
   are 0.46 m from the sensors, beyond the 0.41 m range, where in the default box they are 0.28 m away).
-- ``drive``: the study's version against the one before (v1 against v0; v2 against v1).
-- ``floor`` (RobotinoBox-v2 only): the default cell on each of v2's recorded floors (gray and green
+- ``drive``: the study's version against the one before (v1 against v0; v2 against v1; v3 against v2,
+  on the same floor).
+- ``floor`` (RobotinoBox-v2 and -v3): the default cell on each of the recorded floors (gray and green
   carpet, brown, table top; :data:`robotino_env.drive.V2_SURFACES`), where the motor currents differ
   most: on the carpets a freely driving motor draws 1.0-1.1 A, on the table 0.3 A.
 
@@ -122,7 +123,8 @@ def study(env_id: str = PUBLISHED_ENV, surface: str | None = None) -> tuple[Cell
         "history": {"1": cell(agent=(("history", 1),)), "2": cell(agent=(("history", 2),)), "3": base},
         "arena": {"1.5 x 0.9 m": base,
                   "2x area": cell((("arena_size", (round(1.5 * _SQRT2, 4), round(0.9 * _SQRT2, 4))),))},
-        "drive": {version: base, other.rsplit("-", 1)[-1]: Cell(env_id=other)},
+        # the version before, on the same floor where it has floors (v3 -> v2), so that only the drive changes
+        "drive": {version: base, other.rsplit("-", 1)[-1]: Cell(env_id=other, env_kwargs=floor if other in FLOOR_ENVS else ())},
     }
     if env_id in FLOOR_ENVS:  # the floor factor: the same cell on each recorded floor
         from robotino_env.drive import V2_DEFAULT_SURFACE, V2_SURFACES
@@ -264,7 +266,7 @@ class WeightingArgs:
     out: Path = Path("results/weighting")
     quick: bool = False
     env_id: str = DEFAULT_ENV
-    surface: str | None = None  # RobotinoBox-v2's floor (None: its default, brown)
+    surface: str | None = None  # RobotinoBox-v2's or -v3's floor (None: its default, brown)
 
     def __post_init__(self) -> None:
         own = self.study[1]
@@ -430,7 +432,7 @@ def report(result: dict[str, Any]) -> str:
 
 
 def floor_table(result: dict[str, Any]) -> str:
-    """RobotinoBox-v2's floor factor as a Markdown table: per floor the mean motor current and collision
+    """The floor factor (RobotinoBox-v2, -v3) as a Markdown table: per floor the mean motor current and collision
     rate over the whole run of each metric (the load the floor puts on the currents), the paired effects
     on the collision area over the first 20 minutes and the whole run and on the current, the paired win
     rate over the whole run, and the seeds that reached the time-to-level measure."""

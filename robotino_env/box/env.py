@@ -131,7 +131,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     | ``epoch_duration``, ``sample_rate`` | 0.5, 10.0 | s per epoch, samples per s; a whole number of samples, at most 100,000 physics steps an epoch |
     | ``drive`` | "v3" | "v3", "v2", "v1", "v0" or a ``Drive``; ``ramp_time`` (s, with the dead time at most the epoch) and ``torque_limit`` (N m, in (0, 2]) override its values |
     | ``surface`` | None | the floor of ``drive="v3"`` or ``"v2"``: "gray", "green", "brown", "table" (None: brown) |
-    | ``timestep`` | the drive's, 5 ms | in [0.1 ms, 10 ms], ``1 / (sample_rate * timestep)`` whole (model README, "The timestep bound") |
+    | ``timestep`` | the drive's (v3: brown 4 ms, table 2.5 ms, carpets 1.25 ms; v0-v2 5 ms, v2's carpets 1.25 ms) | in [0.1 ms, 10 ms], ``1 / (sample_rate * timestep)`` whole (model README, "The timestep bound") |
     | ``sensor_noise`` | True | Gaussian noise per sample: ``ir_noise`` 0.10 (relative), ``current_noise`` 0.02 A, ``accel_noise`` 0.05 m/s^2 (**choice**) |
     | ``current_offset``, ``torque_constant`` | the drive's | A in [0, 2]; N m/A > 0 |
     | ``bumper_threshold`` | 1.0 | mean contact force over a sample that closes the switch, N (**choice**) |

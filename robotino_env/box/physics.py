@@ -214,7 +214,8 @@ class BoxPhysics:
         """Advance one 10 Hz sample (``n_substeps`` physics steps) with the given wheel set-points.
 
         :param control: (n_substeps, 3) wheel set-points in rad/s, one row per physics step, before
-            the servo's shortfall of the axle friction (applied here, as in an epoch).
+            the servo's shortfall (``Drive.servo_setpoint``: axle friction, speed shortfall; applied
+            here, as in an epoch).
         :return: the sample (16,) in observation order, and the wheel speeds (rad/s) after each
             physics step, (n_substeps, 3), for odometry.
         """

@@ -217,6 +217,11 @@ def weighting_section(path: Path, records: Records) -> list[str]:
             "```bash", f"python -m benchmarks.paper weighting --replot --out {records.shown(path.parent)}", "```", ""]
 
 
+def record_drive(rec: dict[str, Any]) -> str:
+    """The drive a v2_checks or v2_soak record ran (its ``config["drive"]``; v2's records predate the option)."""
+    return (rec.get("config") or {}).get("drive", "v2")
+
+
 def identify_section(folder: Path, records: Records) -> list[str]:
     """The drive identification: floors.md's tables, then the convergence of each floor's preset."""
     lines: list[str] = []
@@ -233,28 +238,27 @@ def identify_section(folder: Path, records: Records) -> list[str]:
                   "```bash", "python -m benchmarks.identify", "```", ""]
     for checks in records.glob(f"{folder.name}/v*_checks*.json"):
         c = _load(checks)
-        drive = c["config"].get("drive", "v2")  # v2's record predates the option
+        drive, cfg = record_drive(c), c["config"]
+        box_epochs = cfg["box_epochs"]
         tol = c["tolerance_percent"]
-        rows = [[s, f"{float(ts) * 1000:g} ms", f"{row['worst_free']:.2f}", f"{row['worst_box']:.2f}" if c["config"]["box_epochs"] else "-",
+        rows = [[s, f"{float(ts) * 1000:g} ms", f"{row['worst_free']:.2f}", f"{row['worst_box']:.2f}" if box_epochs else "-",
                  "yes" if row["worst_free"] <= tol["free"] and row["worst_box"] <= tol["box"] else "no"]
                 for s, f in c["floors"].items() for ts, row in f["timesteps"].items()]
-        ref = c["config"]["reference"] * 1000
-        box = (f" and in the default box ({c['config']['box_epochs']} random actions per seed)" if c["config"]["box_epochs"]
-               else " (no box runs)")
+        ref = cfg["reference"] * 1000
+        box = f" and in the default box ({box_epochs} random actions per seed)" if box_epochs else " (no box runs)"
         surfaces = list(c["floors"])  # a merged record keeps its first part's config
         command = ("python -m benchmarks.identify.v2_checks" + (f" --drive {drive}" if drive != "v2" else "")
                    + (f" --surfaces {' '.join(surfaces)}" if len(surfaces) < 4 else "")
-                   + (f" --timesteps {' '.join(f'{t:g}' for t in c['config']['timesteps'])}"
-                      if c["config"].get("timesteps") else "")
-                   + (f" --seeds {' '.join(map(str, c['config']['seeds']))}" if c["config"]["seeds"] != [0, 1, 2] else "")
-                   + (f" --epochs {c['config']['epochs']}" if c["config"]["epochs"] != 400 else "")
-                   + (" --box-epochs 0" if not c["config"]["box_epochs"] else ""))
+                   + (f" --timesteps {' '.join(f'{t:g}' for t in cfg['timesteps'])}" if cfg.get("timesteps") else "")
+                   + (f" --seeds {' '.join(map(str, cfg['seeds']))}" if cfg["seeds"] != [0, 1, 2] else "")
+                   + (f" --epochs {cfg['epochs']}" if cfg["epochs"] != 400 else "")
+                   + (" --box-epochs 0" if not box_epochs else ""))
         lines += [f"### Convergence of each floor's preset, RobotinoBox-{drive}"
-                  + (f", {c['config']['epochs']} epochs a seed" if c["config"]["epochs"] != 400 else ""), "",
+                  + (f", {cfg['epochs']} epochs a seed" if cfg["epochs"] != 400 else ""), "",
                   f"From `{records.shown(checks)}`: RobotinoBox-{drive}, each floor's preset at its own timestep "
                   f"against a reference of {ref:g} ms, on a free floor (switch peaks, forward and stall currents, "
-                  f"per seed the mean utility and its terms over {c['config']['epochs']} random actions; seeds "
-                  f"{', '.join(map(str, c['config']['seeds']))}){box}. Worst: the largest difference to the "
+                  f"per seed the mean utility and its terms over {cfg['epochs']} random actions; seeds "
+                  f"{', '.join(map(str, cfg['seeds']))}){box}. Worst: the largest difference to the "
                   "reference, in %.", "",
                   *table(["floor", "timestep", "worst difference, free floor (%)", "worst difference, box (%)",
                           f"within {tol['free']:g} % (free) and {tol['box']:g} % (box)"], rows), "",
@@ -386,8 +390,7 @@ def memory_rows(rec: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def soak_rows(rec: dict[str, Any]) -> list[tuple[str, str]]:
-    drive = (rec.get("config") or {}).get("drive", "v2")  # v2's record predates the option
-    return [(f"RobotinoBox-{drive}, {s}: {f['epochs']:,} random epochs", f"{f['refusals']} refusals, {f['non_finite']} non-finite, "
+    return [(f"RobotinoBox-{record_drive(rec)}, {s}: {f['epochs']:,} random epochs", f"{f['refusals']} refusals, {f['non_finite']} non-finite, "
              f"{f['episodes']} episodes; {f['seconds']:,.0f} s ({f['epochs'] / f['seconds']:,.0f} epochs/s)")
             for s, f in rec["floors"].items()]
 

@@ -171,7 +171,7 @@ def targets(rows_new: list[dict], rows_v1: list[dict]) -> list[dict]:
     return out
 
 
-#: v2's targets on each floor's held-out runs (the model README): RMS of the steady current and of the
+#: An identified drive's (v2, v3) targets on each floor's held-out runs (the model README): RMS of the steady current and of the
 #: steady motor velocity at most this share of v1's; tracking and body speed over set speed within
 #: these points of the recording's; time to half the set-point within this many s; the first epoch's
 #: mean current within this share of the recording's.
@@ -207,7 +207,8 @@ def floor_targets(new: dict, v1: dict) -> dict[str, bool]:
 
 
 def floors_markdown(rows_by_drive: dict[str, list[dict]]) -> str:
-    """``floors.md``: per floor, the held-out runs under every drive, then v2's targets."""
+    """``floors.md``: per floor, the held-out runs under every drive, then each identified drive's targets
+    against v1's."""
     drives = list(rows_by_drive)
     names = " / ".join(drives)
     lines = ["# The held-out runs per floor (directions 45 mod 60 deg, 0.2 m/s, and all of green)", "",

@@ -1,7 +1,7 @@
 """An identified drive's convergence (v2, v3): each floor's preset at its own timestep against a fine reference, and speed.
 
     python -m benchmarks.identify.v2_checks                      # 4 floors, seeds 0-2, against 0.25 ms
-    python -m benchmarks.identify.v2_checks --drive v3 --out results/identify/v3_checks.json   # v3's presets
+    python -m benchmarks.identify.v2_checks --drive v3           # v3's presets, into results/identify/v3_checks.json
     python -m benchmarks.identify.v2_checks --surfaces brown --seeds 0 --epochs 50 --box-epochs 0 \\
         --speed-timesteps                                        # one floor, quick, no speed run
     python -m benchmarks.identify.v2_checks --merge a.json b.json --out all.json   # floors run apart
@@ -95,13 +95,26 @@ def merge(paths: list[Path], out: Path) -> dict:
     return result
 
 
-def main(argv: list[str] | None = None) -> dict:
-    p = argparse.ArgumentParser(prog="python -m benchmarks.identify.v2_checks", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_floor_arguments(p: argparse.ArgumentParser, record: str) -> None:
+    """``--drive`` (whose floor presets), ``--surfaces`` and ``--out``, whose default
+    ``results/identify/<drive>_<record>.json`` :func:`out_path` fills in: the options v2_checks and
+    v2_soak share."""
     p.add_argument("--drive", default="v2", choices=list(SURFACE_DRIVES),
                    help="whose floor presets: v2 (RobotinoBox-v2, the default) or v3")
     p.add_argument("--surfaces", nargs="+", default=list(V2_SURFACES), choices=list(V2_SURFACES),
                    help="the floors (default: all four)")
+    p.add_argument("--out", type=Path, help=f"the JSON file written (default results/identify/<drive>_{record}.json)")
+
+
+def out_path(args: argparse.Namespace, record: str) -> Path:
+    """``--out``, or the default of :func:`add_floor_arguments` for ``--drive``."""
+    return args.out or Path(f"results/identify/{args.drive}_{record}.json")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(prog="python -m benchmarks.identify.v2_checks", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_floor_arguments(p, "checks")
     p.add_argument("--timesteps", type=float, nargs="*", default=None, help="default: each preset's own")
     p.add_argument("--reference", type=float, default=REFERENCE,
                    help=f"the reference's timestep in s (default {REFERENCE:g})")
@@ -112,11 +125,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--speed-epochs", type=int, default=400, help="speed run: epochs per round (default 400)")
     p.add_argument("--speed-rounds", type=int, default=3,
                    help="speed run: interleaved rounds, medians reported (default 3)")
-    p.add_argument("--out", type=Path,
-                   help="the JSON file written (default results/identify/<drive>_checks.json)")
     p.add_argument("--merge", type=Path, nargs="+", help="join these outputs' floors (and speed) into --out; runs nothing")
     a = p.parse_args(argv)
-    a.out = a.out or Path(f"results/identify/{a.drive}_checks.json")
+    a.out = out_path(a, "checks")
     if a.merge:
         return merge(a.merge, a.out)
     if a.epochs < 1 or a.box_epochs < 0 or a.speed_epochs < 1 or a.speed_rounds < 1:

@@ -2,7 +2,7 @@
 
     python -m benchmarks.identify.v2_soak                       # 1e5 epochs on each of the 4 floors
     python -m benchmarks.identify.v2_soak --epochs 2000 --surfaces table
-    python -m benchmarks.identify.v2_soak --drive v3 --out results/identify/v3_soak.json
+    python -m benchmarks.identify.v2_soak --drive v3              # v3's floors, into results/identify/v3_soak.json
 
 Each floor's preset in the default box, sensor noise on, uniformly random actions; an episode is the
 registered 9,600 epochs, then a reset to a seeded random pose. A ``SimulationError`` is counted and
@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import library_versions
+from benchmarks.identify.v2_checks import add_floor_arguments, out_path
 from robotino_env import RobotinoBoxEnv, SimulationError
-from robotino_env.drive import SURFACE_DRIVES, V2_SURFACES
 
 EPISODE = 9600
 
@@ -62,17 +62,12 @@ def soak(surface: str, epochs: int, seed: int, report=None, every: int = 5000, d
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(prog="python -m benchmarks.identify.v2_soak", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--drive", default="v2", choices=list(SURFACE_DRIVES),
-                   help="whose floor presets: v2 (RobotinoBox-v2, the default) or v3")
-    p.add_argument("--surfaces", nargs="+", default=list(V2_SURFACES), choices=list(V2_SURFACES),
-                   help="the floors (default: all four)")
+    add_floor_arguments(p, "soak")
     p.add_argument("--epochs", type=int, default=100_000, help="random epochs per floor (default 100000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the actions and the resets (default 0)")
     p.add_argument("--every", type=int, default=5000, help="write the progress every this many epochs")
-    p.add_argument("--out", type=Path,
-                   help="the JSON file written (default results/identify/<drive>_soak.json)")
     a = p.parse_args(argv)
-    a.out = a.out or Path(f"results/identify/{a.drive}_soak.json")
+    a.out = out_path(a, "soak")
     config = {"surfaces": a.surfaces, "epochs": a.epochs, "seed": a.seed}
     if a.drive != "v2":  # v2's committed record has no drive key
         config["drive"] = a.drive

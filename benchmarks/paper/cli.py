@@ -144,7 +144,7 @@ def parse_weighting(argv: list[str]):
     if args.surface is not None:
         from robotino_env.drive import V2_SURFACES
 
-        if args.env_id not in W.FLOOR_ENVS or args.surface not in V2_SURFACES:
+        if args.env_id not in W.floor_envs() or args.surface not in V2_SURFACES:
             p.error(f"--surface is RobotinoBox-v2's and -v3's floor, one of {', '.join(V2_SURFACES)}; got --env {args.env_id} "
                     f"--surface {args.surface}")
     if args.first_seed < 0:

@@ -92,8 +92,12 @@ class Cell:
 
 
 _SQRT2 = math.sqrt(2.0)
-#: the versions with a floor (``surface=``), so with the floor factor
-FLOOR_ENVS = ("RobotinoBox-v2", "RobotinoBox-v3")
+def floor_envs() -> tuple[str, ...]:
+    """The versions with a floor (``surface=``: :data:`robotino_env.drive.SURFACE_DRIVES`), so with the
+    floor factor (robotino_env is imported here, not with this module)."""
+    from robotino_env.drive import SURFACE_DRIVES
+
+    return tuple(f"RobotinoBox-{v}" for v in SURFACE_DRIVES)
 #: the drive factor's other level: the version before the study's own (v0's: v1)
 _OTHER_DRIVE = {"RobotinoBox-v3": "RobotinoBox-v2", "RobotinoBox-v2": "RobotinoBox-v1", "RobotinoBox-v1": "RobotinoBox-v0", "RobotinoBox-v0": "RobotinoBox-v1"}
 
@@ -124,9 +128,9 @@ def study(env_id: str = PUBLISHED_ENV, surface: str | None = None) -> tuple[Cell
         "arena": {"1.5 x 0.9 m": base,
                   "2x area": cell((("arena_size", (round(1.5 * _SQRT2, 4), round(0.9 * _SQRT2, 4))),))},
         # the version before, on the same floor where it has floors (v3 -> v2), so that only the drive changes
-        "drive": {version: base, other.rsplit("-", 1)[-1]: Cell(env_id=other, env_kwargs=floor if other in FLOOR_ENVS else ())},
+        "drive": {version: base, other.rsplit("-", 1)[-1]: Cell(env_id=other, env_kwargs=floor if other in floor_envs() else ())},
     }
-    if env_id in FLOOR_ENVS:  # the floor factor: the same cell on each recorded floor
+    if env_id in floor_envs():  # the floor factor: the same cell on each recorded floor
         from robotino_env.drive import V2_DEFAULT_SURFACE, V2_SURFACES
 
         own = surface or V2_DEFAULT_SURFACE

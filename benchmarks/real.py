@@ -586,7 +586,7 @@ def _run_parser() -> argparse.ArgumentParser:
                         "clients read it) or V; the REST API does not say, check yours (see the README)")  # fmt: skip
     p.add_argument("--sim", action="store_true", default=S,
                    help="the simulation (--sim-env) instead of a robot (the reference curve; no --host)")
-    p.add_argument("--sim-env", metavar="ID", default=S, choices=("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2", "RobotinoBox-v3"),
+    p.add_argument("--sim-env", metavar="ID", default=S, choices=("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2", "RobotinoBox-v3", "RobotinoBox-v4"),
                    help="the RobotinoBox version --sim runs (default RobotinoBox-v2; a run folder made before "
                         "this option ran RobotinoBox-v1)")
     p.add_argument("--minutes", type=float, default=S, help="minutes of learning, 120 epochs each (default 80)")

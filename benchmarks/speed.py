@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--epochs", type=int, help=f"env: epochs per round (default {d.epochs}; quick 100)")
     parser.add_argument("--rounds", type=int, help=f"env: interleaved rounds, medians reported (default {d.rounds}; "
                                                    "quick 2)")
-    parser.add_argument("--drives", nargs="+", choices=["v3", "v2", "v1", "v0"], help="env: the versions (default: v1 v0)")
+    parser.add_argument("--drives", nargs="+", choices=["v4", "v3", "v2", "v1", "v0"], help="env: the versions (default: v1 v0)")
     parser.add_argument("--timesteps", nargs="+", type=float, metavar="S",
                         help=f"env: physics timesteps in s (default: {' '.join(f'{t:g}' for t in d.timesteps)})")
     parser.add_argument("--robots", type=int, nargs="+", help="vector: numbers of robots (default: 1 2 4 8 16)")

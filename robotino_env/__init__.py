@@ -1,12 +1,16 @@
 """RobotinoBox: the Festo Robotino of Maye & Engel in its box, as a Gymnasium env.
 
-Importing the package registers ``RobotinoBox-v0`` to ``RobotinoBox-v3`` (idempotent), so both
-``gym.make("RobotinoBox-v3")`` after ``import robotino_env`` and ``gym.make("robotino_env:RobotinoBox-v3")``
+Importing the package registers ``RobotinoBox-v0`` to ``RobotinoBox-v4`` (idempotent), so both
+``gym.make("RobotinoBox-v4")`` after ``import robotino_env`` and ``gym.make("robotino_env:RobotinoBox-v4")``
 work.
 
-- ``RobotinoBox-v3`` (the default): v2's identified drive refit with each floor's own loss at a
-  turning wheel, so that a slow motor draws and lags as the recorded ones do; one preset per recorded
-  floor (``gym.make("RobotinoBox-v3", surface="gray")``; "brown" by default).
+- ``RobotinoBox-v4`` (the default): v3's drive refit with each floor's own speed shortfall and a
+  torque limit of 1.3 N m, so that the robot starts on the carpets as fast as the recorded one and the
+  table's motors fall as far short of their set-points; one preset per recorded floor
+  (``gym.make("RobotinoBox-v4", surface="gray")``; "brown" by default).
+- ``RobotinoBox-v3``: v2's identified drive refit with each floor's own loss at a turning wheel, so
+  that a slow motor draws and lags as the recorded ones do; one preset per recorded floor. The paper's
+  figures ran on it too (``assets/data/paper-v3``); kept so that their numbers reproduce.
 - ``RobotinoBox-v2``: the drive identified on a real Robotino's recordings, one preset per recorded
   floor: a dead time, the floor's rolling resistance and slip, currents set by the floor rather than
   the speed. The published comparison, paper figures and weighting study ran on it; kept so that
@@ -31,14 +35,14 @@ from robotino_env.robotino_box import ACTION_NAMES, CHANNEL_NAMES, RobotinoBoxEn
 
 __all__ = ["ACTION_NAMES", "CHANNEL_NAMES", "DRIVES", "Drive", "RobotinoBoxEnv", "RobotinoBoxState", "SimulationError",
            "ENV_ID", "ENV_IDS"]
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 
 #: The env id benchmarks and examples use by default.
-ENV_ID = "RobotinoBox-v3"
+ENV_ID = "RobotinoBox-v4"
 #: Every registered version, oldest first.
-ENV_IDS = ("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2", "RobotinoBox-v3")
+ENV_IDS = ("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2", "RobotinoBox-v3", "RobotinoBox-v4")
 
-for _version in ("v0", "v1", "v2", "v3"):
+for _version in ("v0", "v1", "v2", "v3", "v4"):
     if f"RobotinoBox-{_version}" not in gym.registry:
         gym.register(
             id=f"RobotinoBox-{_version}",

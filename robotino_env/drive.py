@@ -9,7 +9,10 @@ nothing. RobotinoBox-v2 keeps v1's shape with constants identified on a real Rob
 one preset per recorded floor (``DRIVES_V2``): a dead time before the ramp, the floor's rolling
 resistance and slip, the rotor's inertia and the motor's own friction. RobotinoBox-v3 (``DRIVES_V3``)
 refits v2's form with each floor's own axle friction and a speed shortfall, so that a slow motor draws
-and lags as the recorded ones do. The numbers and their sources are in ``assets/robotino/README.md``.
+and lags as the recorded ones do. RobotinoBox-v4 (``DRIVES_V4``) refits v3's form with a shortfall per
+floor and a torque limit of 1.3 N m, so that the robot starts as fast on the carpets and the table's
+motors fall as far short as the recorded ones. The numbers and their sources are in
+``assets/robotino/README.md``.
 """
 
 from __future__ import annotations
@@ -317,6 +320,12 @@ V3_FIT = {
 #: is 72 ms, on the other floors 70 ms.
 V3_TIMESTEP = {"gray": 0.00125, "green": 0.00125, "brown": 0.004, "table": 0.0025}
 
+#: RobotinoBox-v4's physics timestep per floor (s): v3's, but green at 1 ms. At v4's torque limit of
+#: 1.3 N m green's stall current (its wheels spin: the traction limit is below the torque limit) is
+#: 3.4 % off 0.25 ms's at 1.25 ms and 2.1 % at 1 ms. The fit (benchmarks.identify.fit --form v4) runs
+#: each floor at these.
+V4_TIMESTEP = {"gray": 0.00125, "green": 0.001, "brown": 0.004, "table": 0.0025}
+
 #: RobotinoBox-v3: v2's drive form and sourced and chosen constants, refit with an axle friction per floor
 #: and a speed shortfall (V3_FIT), so that a slow motor draws and falls short as the recorded ones do.
 DRIVES_V3 = {
@@ -331,14 +340,56 @@ DRIVES_V3 = {
 }
 DRIVE_V3 = DRIVES_V3[V2_DEFAULT_SURFACE]
 
-DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1, "v2": DRIVE_V2, "v3": DRIVE_V3}
+#: RobotinoBox-v4's fitted constants (benchmarks.identify.fit --form v4, assets/data/identify/fit-v4.json):
+#: v3's form with each floor's own speed shortfall (on the table the motors fall further short of their
+#: set-points than the current says, on the carpets less), fit at each floor's v4 timestep with the torque
+#: limit at V4_TORQUE_LIMIT.
+V4_FIT = {
+    "servo_gain": 1.047, "current_offset": 0.03134, "current_per_speed": 0.05797, "dead_time": 0.075,
+    "ramp_time": 0.0,
+    "speed_shortfall": {"gray": 0.001546, "green": 0.00276, "brown": 0.002577, "table": 0.07259},
+    "wheel_friction": {"gray": 0.2531, "green": 0.2384, "brown": 0.03801, "table": 0.001576},
+    "axle_friction": {"gray": 0.08623, "green": 0.06533, "brown": 0.1933, "table": 0.09742},
+    "rolling_radius": {"gray": 0.02885, "green": 0.01877, "brown": 0.03428, "table": 0.03578},
+}
+#: RobotinoBox-v4's torque limit (N m at the wheel). In the recordings' first 0.5 s a driven motor's
+#: largest 30 ms mean current is 1.38-2.90 A on gray (median 1.99), 1.18-2.31 A on green, 0.85-2.05 A on
+#: brown and 0.77-1.79 A on the table; v3's 1.2 N m lets the model draw 1.46 A above its no-load current,
+#: and there the starts on gray lag the recorded ones by 33 ms at half the set-point (the median of the
+#: held-out runs; 10 ms at 1.3 N m with v3's other constants). At 1.3 N m brown's stall current at 4 ms is
+#: 2.6 % off 0.25 ms's; at 1.44 N m, where brown's traction limit nears the torque limit, 5.1 %, and the
+#: 2 A current channel clips it.
+V4_TORQUE_LIMIT = 1.3
+
+#: RobotinoBox-v4's wheel-floor friction per floor (0: the XML's 1.0). On brown and the table 1.4, so that
+#: their traction limit (mu N r = 1.4 x 36 N x 0.034 m = 1.71 N m) stays clear of the 1.3 N m torque limit
+#: and a stall stalls the motors, as v2's 1.2 did for its 1.2 N m: at 1.2 brown's stall current at 4 ms is
+#: 4.0 % off 0.25 ms's, at 1.4 0.95 % (the table's 3.8 and 1.4 %). The fit runs every floor at 1.0, as v2's.
+V4_CONTACT_FRICTION = {"gray": 0.0, "green": 0.0, "brown": 1.4, "table": 1.4}
+
+#: RobotinoBox-v4: v3's drive form and sourced and chosen constants, refit with a speed shortfall per floor
+#: (V4_FIT) at a torque limit of 1.3 N m (V4_TORQUE_LIMIT), with V4_CONTACT_FRICTION.
+DRIVES_V4 = {
+    surface: replace(
+        DRIVES_V3[surface], name=f"v4 ({surface})", servo_gain=V4_FIT["servo_gain"], torque_limit=V4_TORQUE_LIMIT,
+        current_offset=V4_FIT["current_offset"], current_per_speed=V4_FIT["current_per_speed"],
+        dead_time=V4_FIT["dead_time"], ramp_time=V4_FIT["ramp_time"],
+        speed_shortfall=V4_FIT["speed_shortfall"][surface], wheel_friction=V4_FIT["wheel_friction"][surface],
+        axle_friction=V4_FIT["axle_friction"][surface], rolling_radius=V4_FIT["rolling_radius"][surface],
+        timestep=V4_TIMESTEP[surface], contact_friction=V4_CONTACT_FRICTION[surface],
+    )
+    for surface in V2_SURFACES
+}
+DRIVE_V4 = DRIVES_V4[V2_DEFAULT_SURFACE]
+
+DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1, "v2": DRIVE_V2, "v3": DRIVE_V3, "v4": DRIVE_V4}
 #: The presets with a floor each (``surface=``): the identified drives.
-SURFACE_DRIVES = {"v2": DRIVES_V2, "v3": DRIVES_V3}
+SURFACE_DRIVES = {"v2": DRIVES_V2, "v3": DRIVES_V3, "v4": DRIVES_V4}
 
 
 def get_drive(drive: "str | Drive", surface: str | None = None) -> Drive:
     """The preset of that name, or the given Drive itself; ``surface`` picks the floor of an identified
-    drive (v2, v3 only)."""
+    drive (v2, v3, v4 only)."""
     if surface is not None:
         if not isinstance(drive, str) or drive not in SURFACE_DRIVES:
             raise ValueError(f"surface= applies to drive={' or '.join(map(repr, SURFACE_DRIVES))} only, got drive={drive!r}")

@@ -71,7 +71,7 @@ class RobotinoRealEnv(gym.Env):
     r"""The RobotinoBox task on a Festo Robotino over its REST API (images V4 and later).
 
     ## Description
-    The same actions, channels (in the same order), epoch and utility as ``RobotinoBox-v3`` (and v0-v2), from one
+    The same actions, channels (in the same order), epoch and utility as ``RobotinoBox-v4`` (and v0-v3), from one
     definition (``robotino_env.robot``), so that an agent made for the simulation runs unchanged.
     An epoch is 0.5 s of wall time (divided by ``time_scale`` against a twin): the movement's
     set-point is posted at its start and re-posted every 50 ms by a keep-alive thread (the robot
@@ -91,7 +91,7 @@ class RobotinoRealEnv(gym.Env):
     - bumper: ``/data/bumper`` at the epoch's last sample (0/1);
     - M1-M3 (A): ``currents="api2"``: API2's ``Motor_motorCurrent`` through ctypes
       (``robotino_env.api2``); ``currents="sim"``: the twin's ``/sim/currents`` (refused against a
-      robot), which are the twin's env's (``RobotinoBox-v3`` by default, ``--env``); ``currents=None``: **no motor channels and no motor terms in the utility**
+      robot), which are the twin's env's (``RobotinoBox-v4`` by default, ``--env``); ``currents=None``: **no motor channels and no motor terms in the utility**
       (``info["currents"]`` says so): no numbers are invented; ``currents="auto"`` (the default):
       "sim" on a twin (it says ``"twin": true`` in ``/data/controllerinfo``), "api2" on a robot where
       API2's library loads and connects, else a ``SettingError`` naming the choices;

@@ -2,7 +2,7 @@
 
 SB3 takes its own ``VecEnv`` and refuses Gymnasium's ``VectorEnv`` (DLR-RM/stable-baselines3 issues
 1608 and 1745). :class:`SB3VecEnv` speaks SB3's conventions over any Gymnasium vector env with the
-next-step autoreset (``gym.make_vec("RobotinoBox-v3", N)``, with vector wrappers or
+next-step autoreset (``gym.make_vec("RobotinoBox-v4", N)``, with vector wrappers or
 ``robotino_env.wrappers.PerRobot`` on it):
 
 - ``reset()`` returns the observations alone (infos in ``reset_infos``), seeded by ``seed()`` /

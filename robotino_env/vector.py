@@ -1,7 +1,7 @@
 """RobotinoBoxVectorEnv: N RobotinoBox robots as one native Gymnasium ``VectorEnv``.
 
-``gym.make_vec("RobotinoBox-v3", num_envs=N)`` (and ``-v0`` to ``-v2``) returns it. Robot i gives the same
-observations, rewards, terminations, truncations and infos as a single ``gym.make("RobotinoBox-v3")``
+``gym.make_vec("RobotinoBox-v4", num_envs=N)`` (and ``-v0`` to ``-v3``) returns it. Robot i gives the same
+observations, rewards, terminations, truncations and infos as a single ``gym.make("RobotinoBox-v4")``
 that Gymnasium's ``SyncVectorEnv`` seeds as its env i (``reset(seed=s)``: robot i gets s + i; a list:
 one seed each), bit for bit, the noise drawn from each robot's own generator in the single env's
 order; the 9,600-epoch time limit is applied inside; the autoreset mode is Gymnasium's default

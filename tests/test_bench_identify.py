@@ -281,6 +281,44 @@ def test_the_v3_form_recovers_known_constants_from_synthetic_recordings():
     assert alone.friction["b"] == pytest.approx(0.06, rel=0.03) and alone.friction["a"] == 0.2
 
 
+#: v4's planted constants: v3's with a speed shortfall per floor
+V4_TRUE = {**V3_TRUE, "speed_shortfall": {"a": 0.03, "b": 0.12}}
+
+
+@pytest.mark.slow
+def test_the_v4_form_recovers_known_constants_from_synthetic_recordings():
+    """The v4 form (an axle friction and a speed shortfall per floor) from recordings the sim made with
+    planted constants (the shortfalls 0.03 and 0.12 rad/s), from v3's wrong start with both shortfalls
+    at 0 (kv 0.8x, each floor's axle and wheel frictions swapped in size); the fit holds v4's torque
+    limit (1.3 N m). As for v3, the starts at kv 1.05 and 0.74 stop in another minimum (cost 33); those
+    at 1.47 and 2.1 reach the planted constants."""
+    from dataclasses import replace
+
+    from benchmarks.identify import fit
+
+    true = fit.Params(**V4_TRUE)
+    assert true.form == "v4" and true.drive("a").torque_limit == 1.3 and true.drive("a").speed_shortfall == 0.03
+    _, recs = _synthetic_recordings(true)
+    start = replace(true, servo_gain=1.05, speed_shortfall={"a": 0.0, "b": 0.0}, current_offset=0.05,
+                    current_per_speed=0.001, friction={"a": 0.12, "b": 0.05}, axle_friction={"a": 0.2, "b": 0.06},
+                    rolling_radius={"a": 0.036, "b": 0.034})
+    got, info = fit.fit_steady(start, recs, duration=2.0, max_nfev=80, starts=4)
+    assert got.form == "v4"
+    assert got.servo_gain == pytest.approx(1.3, rel=0.01)
+    for s in ("a", "b"):
+        assert got.speed_shortfall[s] == pytest.approx(true.speed_shortfall[s], abs=0.004), s
+        assert got.axle_friction[s] == pytest.approx(true.axle_friction[s], abs=0.005), s
+        assert got.friction[s] == pytest.approx(true.friction[s], rel=0.03), s
+        assert got.rolling_radius[s] == pytest.approx(true.rolling_radius[s], rel=0.01), s
+    # one surface alone: its friction, radius, axle friction and shortfall, the rest held
+    alone, _ = fit.fit_surface(replace(true, friction={"a": 0.2, "b": 0.2}, axle_friction={"a": 0.12, "b": 0.0},
+                                       speed_shortfall={"a": 0.03, "b": 0.0}, rolling_radius={"a": 0.03, "b": 0.03}),
+                               "b", recs, duration=2.0)
+    assert alone.speed_shortfall == {"a": 0.03, "b": pytest.approx(0.12, abs=0.004)}
+    assert alone.axle_friction == {"a": 0.12, "b": pytest.approx(0.05, abs=0.005)}
+    assert alone.friction["b"] == pytest.approx(0.06, rel=0.03) and alone.friction["a"] == 0.2
+
+
 def test_the_fit_forms_by_hand():
     from benchmarks.identify import fit
 
@@ -294,8 +332,18 @@ def test_the_fit_forms_by_hand():
     assert fit.params_from_json(fit.params_to_json(fit.Params(**V3_TRUE))) == fit.Params(**V3_TRUE)
     d = fit.Params(**V3_TRUE).drive("b")
     assert (d.axle_friction, d.speed_shortfall, d.wheel_friction) == (0.05, 0.08, 0.06)
+    # v4: the shortfall per surface; back to v3 its mean, to v2 none
+    p4 = fit.as_form(p3, "v4")
+    assert p4.form == "v4" and p4.speed_shortfall == {"a": 0.0, "b": 0.0} and p4.shortfall("zz") == 0.0
+    v4 = fit.Params(**V4_TRUE)
+    assert fit.as_form(v4, "v3").speed_shortfall == pytest.approx(0.075) and fit.as_form(v4, "v3").form == "v3"
+    assert fit.as_form(v4, "v2").speed_shortfall == 0.0 and fit.as_form(v4, "v2").axle_friction == pytest.approx(0.085)
+    assert fit.params_from_json(fit.params_to_json(v4)) == v4
+    d4 = v4.drive("b")
+    assert (d4.speed_shortfall, d4.torque_limit, d4.axle_friction) == (0.12, 1.3, 0.05)
+    assert v4.drive("a").speed_shortfall == 0.03 and fit.Params(**V3_TRUE).drive("a").torque_limit == 1.2
     with pytest.raises(ValueError, match="form must be one of"):
-        fit.as_form(p, "v4")
+        fit.as_form(p, "v5")
 
 
 def test_response_time_is_one_definition():
@@ -356,7 +404,7 @@ def test_v3_is_registered_with_its_floors():
     env = gym.make("RobotinoBox-v3", surface="table")
     assert env.unwrapped.drive is DRIVES_V3["table"] and env.spec.max_episode_steps == 9600
     assert env.unwrapped.model.opt.timestep == 0.0025
-    assert RobotinoBoxEnv().drive is DRIVES_V3["brown"]
+    assert RobotinoBoxEnv(drive="v3").drive is DRIVES_V3["brown"]
     for s in ("gray", "green", "brown", "table"):
         e = RobotinoBoxEnv(drive="v3", surface=s)
         adr = int(e.model.joint("wheel1").dofadr[0])
@@ -364,6 +412,50 @@ def test_v3_is_registered_with_its_floors():
         assert pickle.loads(pickle.dumps(e)).drive == e.drive
     with pytest.raises(ValueError, match="surface must be one of"):
         RobotinoBoxEnv(drive="v3", surface="carpet")
+
+
+def test_v4_presets_are_the_committed_fit_at_four_digits():
+    """Each v4 floor preset holds the constants of assets/data/identify/fit-v4.json (to the 4
+    significant digits the preset writes), the fit's torque limit and timesteps, the wheel-floor friction
+    of V4_CONTACT_FRICTION, and v3's other sourced and chosen constants."""
+    from robotino_env.drive import DRIVES_V3, DRIVES_V4, V4_TIMESTEP, V4_TORQUE_LIMIT
+
+    fitted = json.loads((ROOT / "assets" / "data" / "identify" / "fit-v4.json").read_text())["params"]
+    four = lambda x: float(f"{x:.4g}")  # noqa: E731
+    assert fitted["fixed"]["torque_limit"] == V4_TORQUE_LIMIT == 1.3
+    assert fitted["fixed"]["surface_timestep"] == V4_TIMESTEP
+    for s, d in DRIVES_V4.items():
+        assert d.name == f"v4 ({s})" and d.timestep == V4_TIMESTEP[s] and d.torque_limit == V4_TORQUE_LIMIT
+        assert (d.servo_gain, d.current_per_speed) == (four(fitted["servo_gain"]), four(fitted["current_per_speed"]))
+        assert (d.dead_time, d.ramp_time, d.current_offset) == (fitted["dead_time"], fitted["ramp_time"],
+                                                                four(fitted["current_offset"]))
+        assert d.speed_shortfall == four(fitted["speed_shortfall"][s])
+        assert d.wheel_friction == four(fitted["friction"][s]) and d.axle_friction == four(fitted["axle_friction"][s])
+        assert d.rolling_radius == four(fitted["rolling_radius"][s])
+        assert d.contact_friction == {"gray": 0.0, "green": 0.0, "brown": 1.4, "table": 1.4}[s]
+        for k in ("integrator", "torque_constant", "rotor_inertia", "setpoint_at", "compiled_inertia", "contact_timeconst"):
+            assert getattr(d, k) == getattr(DRIVES_V3[s], k), (s, k)
+
+
+def test_v4_is_registered_with_its_floors_and_is_the_default():
+    import pickle
+
+    import gymnasium as gym
+
+    from robotino_env.drive import DRIVES_V4, V4_FIT
+
+    env = gym.make("RobotinoBox-v4", surface="green")
+    assert env.unwrapped.drive is DRIVES_V4["green"] and env.spec.max_episode_steps == 9600
+    assert env.unwrapped.model.opt.timestep == 0.001
+    assert RobotinoBoxEnv().drive is DRIVES_V4["brown"] and RobotinoBoxEnv(surface="table").drive is DRIVES_V4["table"]
+    for s in ("gray", "green", "brown", "table"):
+        e = RobotinoBoxEnv(drive="v4", surface=s)
+        adr = int(e.model.joint("wheel1").dofadr[0])
+        assert float(e.model.dof_frictionloss[adr]) == V4_FIT["wheel_friction"][s]
+        assert float(e.model.actuator_forcerange[0, 1]) == 1.3
+        assert pickle.loads(pickle.dumps(e)).drive == e.drive
+    with pytest.raises(ValueError, match="surface must be one of"):
+        RobotinoBoxEnv(drive="v4", surface="carpet")
 
 
 def test_v2_surface_argument_and_default():

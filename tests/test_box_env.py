@@ -245,7 +245,7 @@ def test_both_constraint_files_pin_the_same_mujoco():
 def test_published_trajectories_reproduce(env_id):
     """Each version does what it did when its published numbers were made (``tests/data/env_trajectories.npz``,
     written by ``make_env_trajectories.py`` at 7560662, v2's added later without a change to the others):
-    120 epochs, noise on, 13 of them at a wall (v2, v3: 12).
+    120 epochs, noise on, 13 of them at a wall (v2, v3: 12; v4: 11).
 
     A change of dynamics must be a new version, and a speed-up must not change a number. The tolerances
     allow for floating-point differences between machines, which this trajectory does not amplify: a 1e-12 m
@@ -268,7 +268,7 @@ def test_published_trajectories_reproduce(env_id):
         warnings.simplefilter("ignore", DeprecationWarning)  # v0 is out of date, on purpose
         now = trajectory(env_id)
     np.testing.assert_array_equal(now["actions"], stored[f"{env_id}/actions"])
-    assert stored[f"{env_id}/observations"][:, 0].sum() == {"RobotinoBox-v2": 12, "RobotinoBox-v3": 12}.get(env_id, 13)  # wall contacts
+    assert stored[f"{env_id}/observations"][:, 0].sum() == {"RobotinoBox-v2": 12, "RobotinoBox-v3": 12, "RobotinoBox-v4": 11}.get(env_id, 13)  # wall contacts
     np.testing.assert_allclose(now["observations"], stored[f"{env_id}/observations"], rtol=0, atol=1e-5,
                                err_msg=f"MuJoCo {mujoco.__version__}; the stored trajectories reproduce with "
                                        f"{_mujoco_pins('published.txt')}")
@@ -277,18 +277,18 @@ def test_published_trajectories_reproduce(env_id):
 
 
 def test_the_default_version_makes_without_an_out_of_date_notice():
-    """The default, v3, makes without Gymnasium's "out of date" notice; v2, v1 and v0 give it, pointing
-    to v3; a direct ``RobotinoBoxEnv()`` is v3 too."""
+    """The default, v4, makes without Gymnasium's "out of date" notice; v3, v2, v1 and v0 give it, pointing
+    to v4; a direct ``RobotinoBoxEnv()`` is v4 too."""
     import subprocess
     import sys
 
-    assert robotino_env.ENV_ID == "RobotinoBox-v3" and RobotinoBoxEnv().drive == DRIVES["v3"]
+    assert robotino_env.ENV_ID == "RobotinoBox-v4" and RobotinoBoxEnv().drive == DRIVES["v4"]
     code = "import gymnasium as gym, robotino_env; gym.make(robotino_env.ENV_ID); print('made')"
     out = subprocess.run([sys.executable, "-W", "default", "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "made", out.stderr
     assert "out of date" not in out.stderr, out.stderr
-    for old_id in ("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2"):
+    for old_id in ("RobotinoBox-v0", "RobotinoBox-v1", "RobotinoBox-v2", "RobotinoBox-v3"):
         old = subprocess.run([sys.executable, "-W", "default", "-c", code.replace("robotino_env.ENV_ID", repr(old_id))],
                              capture_output=True, text=True, timeout=120)  # fmt: skip
-        assert f"{old_id} is out of date" in old.stderr and "`v3`" in old.stderr, old.stderr
+        assert f"{old_id} is out of date" in old.stderr and "`v4`" in old.stderr, old.stderr
 

@@ -48,7 +48,7 @@ def _transported(sample: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("reads", ["advance", "data"])
 def test_same_as_robotinobox_through_the_lockstep_twin(lockstep, reads):
-    """Same seed and actions: RobotinoReal-v1 (currents="sim") reads what RobotinoBox-v3 (the twin's default) simulates,
+    """Same seed and actions: RobotinoReal-v1 (currents="sim") reads what RobotinoBox-v4 (the twin's default) simulates,
     with the readings in /sim/advance's answers (the default) and through a GET /data/... each.
 
     Stated tolerance. While the action changes every epoch: bumper and M1-M3 bit for bit, accel within
@@ -63,7 +63,7 @@ def test_same_as_robotinobox_through_the_lockstep_twin(lockstep, reads):
     calls = []
     request = real._conn.request
     real._conn.request = lambda method, path, *a, **k: calls.append(path) or request(method, path, *a, **k)
-    box = gym.make("RobotinoBox-v3").unwrapped
+    box = gym.make("RobotinoBox-v4").unwrapped
     o_real, info = real.reset(seed=7)
     o_box, _ = box.reset(seed=7)
     assert info["currents"] == "sim" and real.channel_names == robot.CHANNEL_NAMES

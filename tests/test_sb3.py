@@ -31,7 +31,7 @@ SEED, LIMIT = 4, 12
 
 def _dummy(n, stack=True, limit=LIMIT):
     def make(i):
-        env = gym.make("RobotinoBox-v3", max_episode_steps=limit)  # the vector env's default drive
+        env = gym.make("RobotinoBox-v4", max_episode_steps=limit)  # the vector env's default drive
         return FirstResetSeed(ContextStack(env, history=3) if stack else env, SEED + 1000 * i)
 
     return DummyVecEnv([lambda i=i: make(i) for i in range(n)])

@@ -25,7 +25,7 @@ def twin():
     server.close()
 
 
-@pytest.mark.parametrize("drive", ["v1", "v2", "v3", "v1+shortfall"])
+@pytest.mark.parametrize("drive", ["v1", "v2", "v3", "v4", "v1+shortfall"])
 def test_lockstep_samples_are_robotinobox_steps(drive):
     """Commands at epoch boundaries, re-sent every sample: the twin's samples are RobotinoBox's.
 

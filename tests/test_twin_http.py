@@ -262,7 +262,7 @@ def test_the_command_line_prints_the_address_first_then_the_token_and_warns_off_
     cli.main(["--port", "0", "--clock", "lockstep", "--host", "127.0.0.1"])
     out, err = capsys.readouterr()
     lines = out.splitlines()
-    assert lines[0].startswith("twin of RobotinoBox-v3 on http://127.0.0.1:") and "lockstep clock" in lines[0]
+    assert lines[0].startswith("twin of RobotinoBox-v4 on http://127.0.0.1:") and "lockstep clock" in lines[0]
     assert lines[1] == f"token: {served[0].token} (send 'Authorization: Bearer {served[0].token}' with every request)"
     assert err.startswith("warning: the twin listens on 127.0.0.1, off loopback")
     monkeypatch.setattr(cli, "TwinServer", type("QuickLoopback", (TwinServer,), {"serve_forever": Quick.serve_forever}))

@@ -22,7 +22,7 @@ from robotino_env.vector import RobotinoBoxVectorEnv
 from helpers import assert_same
 
 pytestmark = pytest.mark.usefixtures("quiet")
-ENV_IDS = ["RobotinoBox-v0", "RobotinoBox-v2", "RobotinoBox-v3"]
+ENV_IDS = ["RobotinoBox-v0", "RobotinoBox-v2", "RobotinoBox-v3", "RobotinoBox-v4"]
 
 
 def _sync(env_id, n, max_episode_steps, **kwargs):
@@ -51,7 +51,7 @@ def test_robots_equal_sync_vector_env_bit_for_bit(env_id, nthread):
 def test_robots_equal_single_envs_without_noise_and_at_another_timestep():
     kwargs = {"sensor_noise": False, "timestep": 0.002}
     vec = RobotinoBoxVectorEnv(2, nthread=2, max_episode_steps=None, **kwargs)
-    singles = [gym.make("RobotinoBox-v3", **kwargs) for _ in range(2)]  # the vector env's default drive
+    singles = [gym.make("RobotinoBox-v4", **kwargs) for _ in range(2)]  # the vector env's default drive
     obs, _ = vec.reset(seed=[3, 9])
     for i, (env, s) in enumerate(zip(singles, (3, 9))):
         np.testing.assert_array_equal(obs[i], env.reset(seed=s)[0])
@@ -134,7 +134,7 @@ def test_a_refused_robot_is_named_and_reset_alone():
 
 
 def test_reset_mask_and_seeds_as_sync_vector_env():
-    vec, sync = RobotinoBoxVectorEnv(3, nthread=1), _sync("RobotinoBox-v3", 3, 9600)
+    vec, sync = RobotinoBoxVectorEnv(3, nthread=1), _sync("RobotinoBox-v4", 3, 9600)
     assert_same(vec.reset(seed=4), sync.reset(seed=4))
     for a in ([0, 2, 3], [1, 1, 2]):
         assert_same(vec.step(np.array(a)), sync.step(np.array(a)))

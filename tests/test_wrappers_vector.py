@@ -48,7 +48,7 @@ def _pair(stack, n=3, limit=9):
     singles, vectors = STACKS[stack]
 
     def make():
-        env = gym.make("RobotinoBox-v3", max_episode_steps=limit)  # the vector env's default drive
+        env = gym.make("RobotinoBox-v4", max_episode_steps=limit)  # the vector env's default drive
         for w in singles:
             env = w(env)
         return env
@@ -92,7 +92,7 @@ def test_per_robot_runs_single_wrappers_as_sync_vector_env():
     n, limit = 3, 7
     vec = PerRobot(RobotinoBoxVectorEnv(n, nthread=2, max_episode_steps=limit),
                    lambda e: ContextStack(e, history=2), lambda e: SensorFailure(e, "IR2", 1.0, 2.5, per_episode=True))
-    sync = SyncVectorEnv([lambda: SensorFailure(ContextStack(gym.make("RobotinoBox-v3", max_episode_steps=limit), 2),
+    sync = SyncVectorEnv([lambda: SensorFailure(ContextStack(gym.make("RobotinoBox-v4", max_episode_steps=limit), 2),
                                                 "IR2", 1.0, 2.5, per_episode=True)] * n)
     assert vec.single_observation_space == sync.single_observation_space
     assert_same(vec.reset(seed=5), sync.reset(seed=5), "reset")

@@ -1,6 +1,6 @@
 """Replay the real Robotino's recordings in the simulation and compare, drive by drive.
 
-    python -m benchmarks.identify                         # v3, v2, v1 and v0 against every committed recording
+    python -m benchmarks.identify                         # v4, v3, v2, v1 and v0 against every committed recording
     python -m benchmarks.identify --drive v1 --quick      # the forward runs only (seconds)
 
 For each drive it replays every run of ``assets/data/wheel-slippage/`` (4 surfaces, 24 directions,
@@ -55,7 +55,7 @@ def run_metrics(rec: data.Recording, tr: replay.SimTrace) -> dict:
 
 
 def drive_for(spec: str, fit_path: Path):
-    """A function surface -> Drive: a preset's name ("v0", "v1") for every surface, "v2" or "v3" with
+    """A function surface -> Drive: a preset's name ("v0", "v1") for every surface, "v2", "v3" or "v4" with
     each surface's preset (``surface=``), or "fit", the
     fitted constants of ``fit_path`` with each surface's friction (the spins' unknown floor: table's)."""
     from robotino_env.drive import SURFACE_DRIVES, V2_SURFACES
@@ -171,7 +171,7 @@ def targets(rows_new: list[dict], rows_v1: list[dict]) -> list[dict]:
     return out
 
 
-#: An identified drive's (v2, v3) targets on each floor's held-out runs (the model README): RMS of the steady current and of the
+#: An identified drive's (v2 to v4) targets on each floor's held-out runs (the model README): RMS of the steady current and of the
 #: steady motor velocity at most this share of v1's; tracking and body speed over set speed within
 #: these points of the recording's; time to half the set-point within this many s; the first epoch's
 #: mean current within this share of the recording's.
@@ -331,7 +331,7 @@ def write_outputs(out: Path, rows_by_drive: dict, traces_by_drive: dict, spins: 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.identify", description=__doc__.splitlines()[0])
-    parser.add_argument("--drive", nargs="+", default=["v3", "v2", "v1", "v0"],
+    parser.add_argument("--drive", nargs="+", default=["v4", "v3", "v2", "v1", "v0"],
                         help='drive presets to replay; "fit": the constants of --fit')
     parser.add_argument("--fit", type=Path, default=OUT / "fit.json", help="benchmarks.identify.fit's output")
     parser.add_argument("--quick", action="store_true", help="the forward runs and one spin file only")

@@ -11,7 +11,9 @@ identified motor model), the torque limit fixed, and these free: the servo gain 
 current I0 and its speed term c and the axle friction (shared by every surface), the dead time and
 ramp (shared), and per surface the wheels' dry friction and their rolling radius (the slip). The v3
 form (``--form v3``, RobotinoBox-v3) gives each surface its own axle friction and adds a speed
-shortfall shared by every surface (``Drive.speed_shortfall``).
+shortfall shared by every surface (``Drive.speed_shortfall``). The v4 form (``--form v4``,
+RobotinoBox-v4) gives each surface its own shortfall too, runs each floor at its v4 preset's timestep
+(``V4_TIMESTEP``) and holds the torque limit at 1.3 N m (``TORQUE_LIMITS``).
 
 1. ``fit_steady``: kv, the axle friction, the frictions and the rolling radii by least squares on the
    steady means (t >= 1.5 s) of each motor's current (scaled by 0.05 A) and velocity (scaled by
@@ -40,11 +42,14 @@ from scipy.optimize import least_squares, lsq_linear
 
 from benchmarks.identify import compare, replay
 from benchmarks.identify.data import Recording
-from robotino_env.drive import Drive
+from robotino_env.drive import V4_TIMESTEP, V4_TORQUE_LIMIT, Drive
 
 TORQUE_CONSTANT = 0.0514  # N m/A, Dunkermotoren GR 42x25 (BrOleg5 get_robot_parameters.m)
 ROTOR_INERTIA = 1.04e-5  # kg m^2 at the shaft, BrOleg5/Slippage-compensation's identified motor model
 TORQUE_LIMIT = 1.2  # N m at the wheel (1.46 A above I0), chosen: above every recorded steady current
+#: The torque limit each form holds (N m at the wheel); v4's is robotino_env.drive.V4_TORQUE_LIMIT, which
+#: says why.
+TORQUE_LIMITS = {"v2": TORQUE_LIMIT, "v3": TORQUE_LIMIT, "v4": V4_TORQUE_LIMIT}
 CURRENT_SCALE, VELOCITY_SCALE = 0.05, 1.0  # A, rad/s: residual units
 TRANSIENT_WINDOW = 0.6  # s: the step responses are read in the first 0.6 s
 BODY_SCALE = 0.02  # residual unit of the body speed over the set speed
@@ -60,7 +65,7 @@ AXLE_MAX_V3 = 0.5  # N m: the v3 form's, per floor, where it takes over from the
 #: Jacobian's step: at 1e-5 the trust region shrank until all four starts stopped on the synthetic
 #: recordings of tests/test_bench_identify.py (costs 2.4-140, planted 0); at 1e-8 two of them reach the
 #: planted constants. v2's fits were made at 1e-5.
-XTOL = {"v2": 1e-5, "v3": 1e-8}
+XTOL = {"v2": 1e-5, "v3": 1e-8, "v4": 1e-8}
 SHORTFALL_MAX = 0.5  # rad/s at the wheel: the speed shortfall's upper bound (a fifth of 0.1 m/s's set-point)
 #: I0 (A) and c (A s/rad at the wheel) bounds of the linear least squares (no_load_terms)
 NO_LOAD_LO, NO_LOAD_HI = (0.0, 0.0), (0.5, 0.2)
@@ -69,7 +74,8 @@ KV_START_SCALES = (0.7, 1.4, 2.0)
 MAX_STARTS = 1 + len(KV_START_SCALES)
 INTEGRATOR, SETPOINT_AT = "euler", "start"  # v2's (robotino_env.drive.DRIVES_V2)
 CONTACT_TIMECONST = 0.01  # s, the wheel-floor contact's (Drive.contact_timeconst)
-#: Each floor's physics timestep (s), as its v2 preset runs it; a floor not named runs at 5 ms.
+#: Each floor's physics timestep (s), as its v2 preset runs it; a floor not named runs at 5 ms. The v2
+#: and v3 forms are fit at these; the v4 form at its presets' own (robotino_env.drive.V4_TIMESTEP).
 SURFACE_TIMESTEP = {"gray": 0.00125, "green": 0.00125}
 #: Dead times of the transient grid: 0 to 120 ms in 5 ms steps.
 DEAD_TIMES = tuple(round(0.005 * k, 3) for k in range(25))
@@ -79,17 +85,19 @@ RAMP_TIMES = (0.0, 0.025, 0.05, 0.1)
 TRANSIENT_TIE = 0.001
 
 
-#: The drive forms the fit knows: "v2" (one axle friction shared by every floor, no speed shortfall)
-#: and "v3" (each floor's own axle friction, and a speed shortfall shared by every floor).
-FORMS = ("v2", "v3")
+#: The drive forms the fit knows: "v2" (one axle friction shared by every floor, no speed shortfall),
+#: "v3" (each floor's own axle friction, and a speed shortfall shared by every floor) and "v4" (each
+#: floor's own axle friction and speed shortfall).
+FORMS = ("v2", "v3", "v4")
 
 
 @dataclass(frozen=True)
 class Params:
     """The free constants: shared ones and the wheels' dry friction per surface (N m).
 
-    ``axle_friction`` is one number for every surface (the v2 form) or a dict per surface (v3);
-    ``speed_shortfall`` (rad/s at the wheel, ``Drive.speed_shortfall``) is 0 in the v2 form."""
+    ``axle_friction`` is one number for every surface (the v2 form) or a dict per surface (v3, v4);
+    ``speed_shortfall`` (rad/s at the wheel, ``Drive.speed_shortfall``) is 0 in the v2 form, one number
+    in v3 and a dict per surface in v4."""
 
     servo_gain: float
     current_offset: float
@@ -99,12 +107,21 @@ class Params:
     friction: dict
     axle_friction: "float | dict" = 0.0
     rolling_radius: dict = field(default_factory=dict)  # m per surface; absent: the wheels' 0.04 m
-    speed_shortfall: float = 0.0
+    speed_shortfall: "float | dict" = 0.0
 
     @property
     def form(self) -> str:
-        """ "v3" where the axle friction is per surface, else "v2"."""
+        """ "v4" where the shortfall is per surface, "v3" where only the axle friction is, else "v2"."""
+        if isinstance(self.speed_shortfall, dict):
+            return "v4"
         return "v3" if isinstance(self.axle_friction, dict) else "v2"
+
+    def shortfall(self, surface: str) -> float:
+        """The speed shortfall on ``surface`` (rad/s at the wheel): its own in the v4 form (0 if it has
+        none), else the shared one."""
+        if isinstance(self.speed_shortfall, dict):
+            return float(self.speed_shortfall.get(surface, 0.0))
+        return float(self.speed_shortfall)
 
     def axle(self, surface: str) -> float:
         """The axle friction on ``surface`` (N m): its own in the v3 form (0 if it has none), else the shared one."""
@@ -112,30 +129,43 @@ class Params:
             return float(self.axle_friction.get(surface, 0.0))
         return float(self.axle_friction)
 
+    def timestep(self, surface: str) -> float:
+        """The physics timestep ``surface`` is fit at (s): the v4 presets' in the v4 form, else ``SURFACE_TIMESTEP``'s."""
+        if self.form == "v4":
+            return V4_TIMESTEP.get(surface, 0.005)
+        return SURFACE_TIMESTEP.get(surface, 0.005)
+
     def drive(self, surface: str, timestep: float | None = None) -> Drive:
         return Drive(
             name=f"fit:{surface}", integrator=INTEGRATOR, ramp_time=self.ramp_time,
-            servo_gain=self.servo_gain, torque_limit=TORQUE_LIMIT, current_offset=self.current_offset,
+            servo_gain=self.servo_gain, torque_limit=TORQUE_LIMITS[self.form], current_offset=self.current_offset,
             current_per_speed=self.current_per_speed, torque_constant=TORQUE_CONSTANT,
-            timestep=SURFACE_TIMESTEP.get(surface, 0.005) if timestep is None else timestep,
+            timestep=self.timestep(surface) if timestep is None else timestep,
             dead_time=self.dead_time, wheel_friction=self.friction[surface], rotor_inertia=ROTOR_INERTIA,
             axle_friction=self.axle(surface), setpoint_at=SETPOINT_AT,
             rolling_radius=self.rolling_radius.get(surface, 0.0), compiled_inertia=True,
-            contact_timeconst=CONTACT_TIMECONST, speed_shortfall=self.speed_shortfall,
+            contact_timeconst=CONTACT_TIMECONST, speed_shortfall=self.shortfall(surface),
         )
 
 
 def as_form(p: Params, form: str) -> Params:
-    """``p`` in the given form: v2 -> v3 gives every surface of ``p.friction`` the shared axle friction
-    (and keeps the shortfall); v3 -> v2 takes the mean axle friction and drops the shortfall."""
+    """``p`` in the given form. A constant that becomes per surface gives every surface of
+    ``p.friction`` the shared value (v2 -> v3: the axle friction, keeping the shortfall; -> v4: the
+    axle friction and the shortfall); one that becomes shared takes the mean over the surfaces (v4 ->
+    v3: the shortfall; -> v2: the axle friction, and the shortfall is dropped)."""
     if form not in FORMS:
         raise ValueError(f"form must be one of {list(FORMS)}, got {form!r}")
     if form == p.form:
         return p
+    mean = lambda d: float(np.mean(list(d.values()))) if d else 0.0  # noqa: E731
+    axle = p.axle_friction if isinstance(p.axle_friction, dict) else {s: float(p.axle_friction) for s in p.friction}
+    shortfall = mean(p.speed_shortfall) if isinstance(p.speed_shortfall, dict) else float(p.speed_shortfall)
+    if form == "v4":
+        per = p.speed_shortfall if isinstance(p.speed_shortfall, dict) else {s: shortfall for s in p.friction}
+        return replace(p, axle_friction=axle, speed_shortfall=per)
     if form == "v3":
-        return replace(p, axle_friction={s: float(p.axle_friction) for s in p.friction})
-    return replace(p, axle_friction=float(np.mean(list(p.axle_friction.values()))) if p.axle_friction else 0.0,
-                   speed_shortfall=0.0)
+        return replace(p, axle_friction=axle, speed_shortfall=shortfall)
+    return replace(p, axle_friction=mean(axle), speed_shortfall=0.0)
 
 
 def _truncate(rec: Recording, duration: float) -> Recording:
@@ -217,7 +247,7 @@ def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_
                starts: int = 1) -> tuple[Params, dict]:
     """Least squares over kv, the axle friction, each surface's friction and, where the recordings
     have a camera, its rolling radius; in the v3 form (``start.form``) also the speed shortfall, and
-    an axle friction per surface. I0 and c at every evaluation by linear least squares
+    an axle friction per surface; in the v4 form a shortfall per surface too. I0 and c at every evaluation by linear least squares
     (``no_load_terms``). kv, the frictions and the radii are log-scaled; the axle frictions and the
     shortfall are not, since their best value may be 0. ``starts`` > 1 also starts from kv scaled by
     each of ``KV_START_SCALES`` and keeps the least cost: the steady residuals have more than one minimum."""
@@ -225,17 +255,22 @@ def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_
         raise ValueError(f"starts must be 1 to {MAX_STARTS} (kv as given, then scaled by {KV_START_SCALES}), got {starts}")
     surfaces = sorted({r.surface for r in recs})
     slipping = sorted({r.surface for r in recs if np.isfinite(r.pose).all() and r.speed > 0})
-    v3 = start.form == "v3"
-    n_lin = 1 + len(surfaces) if v3 else 1  # the linear variables after kv: (shortfall, axle per surface) or axle
+    form = start.form
+    # the linear variables after kv: v2 the axle friction; v3 the shortfall and an axle friction per
+    # surface; v4 a shortfall per surface, then an axle friction per surface
+    n_short = {"v2": 0, "v3": 1, "v4": len(surfaces)}[form]
+    n_lin = n_short + (len(surfaces) if form != "v2" else 1)
     n = 1 + n_lin + len(surfaces)
     memo: dict[bytes, tuple] = {}
 
     def unpack(x: np.ndarray) -> Params:
-        if v3:
-            lin = {"speed_shortfall": float(x[1]),
-                   "axle_friction": {**start.axle_friction, **{s: float(v) for s, v in zip(surfaces, x[2 : 1 + n_lin])}}}
-        else:
+        if form == "v2":
             lin = {"axle_friction": float(x[1])}
+        else:
+            axle = {**start.axle_friction, **{s: float(v) for s, v in zip(surfaces, x[1 + n_short : 1 + n_lin])}}
+            short = (float(x[1]) if form == "v3" else
+                     {**start.speed_shortfall, **{s: float(v) for s, v in zip(surfaces, x[1 : 1 + n_short])}})
+            lin = {"speed_shortfall": short, "axle_friction": axle}
         return replace(start, servo_gain=float(np.exp(x[0])), **lin,
                        friction={**start.friction, **{s: float(np.exp(v)) for s, v in zip(surfaces, x[1 + n_lin : n])}},
                        rolling_radius={**start.rolling_radius, **{s: float(np.exp(v)) for s, v in zip(slipping, x[n:])}})
@@ -250,9 +285,13 @@ def fit_steady(start: Params, recs: list[Recording], duration: float = 2.5, max_
         p = parts(x)
         return _residuals(p, *no_load_terms(p))
 
-    lin0 = [start.speed_shortfall] + [start.axle(s) for s in surfaces] if v3 else [start.axle_friction]
+    if form == "v2":
+        lin0, lin_hi = [start.axle_friction], [AXLE_MAX]
+    else:
+        short0 = [start.speed_shortfall] if form == "v3" else [start.shortfall(s) for s in surfaces]
+        lin0 = short0 + [start.axle(s) for s in surfaces]
+        lin_hi = [SHORTFALL_MAX] * n_short + [AXLE_MAX_V3] * len(surfaces)
     lin_lo = [0.0] * n_lin
-    lin_hi = [SHORTFALL_MAX] + [AXLE_MAX_V3] * len(surfaces) if v3 else [AXLE_MAX]
     x0 = np.array([math.log(start.servo_gain)] + lin0 + [math.log(start.friction[s]) for s in surfaces]
                   + [math.log(start.rolling_radius.get(s, 0.039)) for s in slipping])
     lo = np.array([math.log(0.05)] + lin_lo + [math.log(1e-3)] * len(surfaces) + [math.log(0.01)] * len(slipping))
@@ -302,20 +341,26 @@ def fit_transient(start: Params, recs: list[Recording], dead_times=None, ramp_ti
 
 def fit_surface(start: Params, surface: str, recs: list[Recording], duration: float = 2.5,
                 max_nfev: int = 20) -> tuple[Params, dict]:
-    """One surface's friction and rolling radius alone (the held-out surface), and in the v3 form its
-    axle friction, everything else held."""
+    """One surface's friction and rolling radius alone (the held-out surface), in the v3 form its axle
+    friction, and in the v4 form its axle friction and speed shortfall, everything else held."""
     recs = [r for r in recs if r.surface == surface]
-    v3 = start.form == "v3"
+    v3, v4 = start.form in ("v3", "v4"), start.form == "v4"
 
     def unpack(x: np.ndarray) -> Params:
         p = replace(start, friction={**start.friction, surface: float(np.exp(x[0]))},
                     rolling_radius={**start.rolling_radius, surface: float(np.exp(x[1]))})
-        return replace(p, axle_friction={**start.axle_friction, surface: float(x[2]) - 1.0}) if v3 else p
+        if v3:
+            p = replace(p, axle_friction={**start.axle_friction, surface: float(x[2]) - 1.0})
+        if v4:
+            p = replace(p, speed_shortfall={**start.speed_shortfall, surface: float(x[3]) - 1.0})
+        return p
 
     x0 = np.log([start.friction.get(surface, 0.2), start.rolling_radius.get(surface, 0.039)])
     lo, hi = np.log([1e-3, 0.01]), np.log([1.5, 0.04])
     if v3:  # 1 + the axle friction, so that SciPy's relative step is about DIFF_STEP N m (_near_one)
         x0, lo, hi = np.append(x0, 1.0 + start.axle(surface)), np.append(lo, 1.0), np.append(hi, 1.0 + AXLE_MAX_V3)
+    if v4:  # the same for the shortfall, in rad/s
+        x0, lo, hi = np.append(x0, 1.0 + start.shortfall(surface)), np.append(lo, 1.0), np.append(hi, 1.0 + SHORTFALL_MAX)
     sol = least_squares(lambda x: steady_residuals(unpack(x), recs, duration), np.clip(x0, lo, hi), bounds=(lo, hi),
                         diff_step=DIFF_STEP, xtol=1e-4, ftol=1e-5, max_nfev=max_nfev)
     return unpack(sol.x), {"cost": float(sol.cost), "nfev": int(sol.nfev)}
@@ -355,22 +400,26 @@ def params_to_json(p: Params) -> dict:
             "ramp_time": float(p.ramp_time), "friction": {k: float(v) for k, v in p.friction.items()},
             "axle_friction": ({k: float(v) for k, v in p.axle_friction.items()} if isinstance(p.axle_friction, dict)
                               else float(p.axle_friction)),
-            "speed_shortfall": float(p.speed_shortfall),
+            "speed_shortfall": ({k: float(v) for k, v in p.speed_shortfall.items()} if isinstance(p.speed_shortfall, dict)
+                                else float(p.speed_shortfall)),
             "rolling_radius": {k: float(v) for k, v in p.rolling_radius.items()},
-            "fixed": {"torque_constant": TORQUE_CONSTANT, "rotor_inertia": ROTOR_INERTIA, "torque_limit": TORQUE_LIMIT,
-                      "integrator": INTEGRATOR, "setpoint_at": SETPOINT_AT, "timestep": 0.005,
-                      "contact_timeconst": CONTACT_TIMECONST,
-                      "surface_timestep": dict(SURFACE_TIMESTEP)}}
+            "fixed": {"torque_constant": TORQUE_CONSTANT, "rotor_inertia": ROTOR_INERTIA,
+                      "torque_limit": TORQUE_LIMITS[p.form], "integrator": INTEGRATOR, "setpoint_at": SETPOINT_AT,
+                      "timestep": 0.005, "contact_timeconst": CONTACT_TIMECONST,
+                      "surface_timestep": ({s: p.timestep(s) for s in p.friction} if p.form == "v4"
+                                           else dict(SURFACE_TIMESTEP))}}
 
 
 def params_from_json(d: dict) -> Params:
     return Params(servo_gain=d["servo_gain"], current_offset=d["current_offset"],
                   current_per_speed=d["current_per_speed"], dead_time=d["dead_time"], ramp_time=d["ramp_time"],
                   friction=dict(d["friction"]), axle_friction=_axle_from_json(d.get("axle_friction", 0.0)),
-                  rolling_radius=dict(d.get("rolling_radius", {})), speed_shortfall=d.get("speed_shortfall", 0.0))
+                  rolling_radius=dict(d.get("rolling_radius", {})),
+                  speed_shortfall=_axle_from_json(d.get("speed_shortfall", 0.0)))
 
 
 def _axle_from_json(value):
+    """A constant shared (a number) or per surface (a dict), as floats."""
     return {k: float(v) for k, v in value.items()} if isinstance(value, dict) else float(value)
 
 
@@ -394,11 +443,12 @@ def main(argv: list[str] | None = None) -> None:
                         help="also record the steady cost of these fits' constants on the same training runs")
     parser.add_argument("--start", type=Path, help="start from this fit.json's constants (default: START, or START_V3)")
     parser.add_argument("--form", choices=FORMS,
-                        help="the drive form: v2 (one axle friction, no speed shortfall) or v3 (an axle friction per "
-                             "floor and a speed shortfall); default: --start's form, else v2")
+                        help="the drive form: v2 (one axle friction, no speed shortfall), v3 (an axle friction per "
+                             "floor and a shared speed shortfall) or v4 (an axle friction and a speed shortfall per "
+                             "floor, the torque limit 1.3 N m); default: --start's form, else v2")
     args = parser.parse_args(argv)
     if args.start is None:
-        start = START_V3 if args.form == "v3" else START
+        start = START_V3 if args.form in ("v3", "v4") else START
     else:
         start = params_from_json(json.loads(args.start.read_text())["params"])
     start = as_form(start, args.form or start.form)

@@ -1,7 +1,7 @@
-"""An identified drive's convergence (v2, v3): each floor's preset at its own timestep against a fine reference, and speed.
+"""An identified drive's convergence (v2 to v4): each floor's preset at its own timestep against a fine reference, and speed.
 
     python -m benchmarks.identify.v2_checks                      # 4 floors, seeds 0-2, against 0.25 ms
-    python -m benchmarks.identify.v2_checks --drive v3           # v3's presets, into results/identify/v3_checks.json
+    python -m benchmarks.identify.v2_checks --drive v4           # v4's presets, into results/identify/v4_checks.json
     python -m benchmarks.identify.v2_checks --surfaces brown --seeds 0 --epochs 50 --box-epochs 0 \\
         --speed-timesteps                                        # one floor, quick, no speed run
     python -m benchmarks.identify.v2_checks --merge a.json b.json --out all.json   # floors run apart
@@ -100,7 +100,7 @@ def add_floor_arguments(p: argparse.ArgumentParser, record: str) -> None:
     ``results/identify/<drive>_<record>.json`` :func:`out_path` fills in: the options v2_checks and
     v2_soak share."""
     p.add_argument("--drive", default="v2", choices=list(SURFACE_DRIVES),
-                   help="whose floor presets: v2 (RobotinoBox-v2, the default) or v3")
+                   help="whose floor presets: v2 (RobotinoBox-v2, the default), v3 or v4")
     p.add_argument("--surfaces", nargs="+", default=list(V2_SURFACES), choices=list(V2_SURFACES),
                    help="the floors (default: all four)")
     p.add_argument("--out", type=Path, help=f"the JSON file written (default results/identify/<drive>_{record}.json)")

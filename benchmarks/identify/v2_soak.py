@@ -1,8 +1,8 @@
-"""Soak RobotinoBox-v2 (or v3): many random epochs on every floor, counting refusals and non-finite values.
+"""Soak RobotinoBox-v2 (or v3, v4): many random epochs on every floor, counting refusals and non-finite values.
 
     python -m benchmarks.identify.v2_soak                       # 1e5 epochs on each of the 4 floors
     python -m benchmarks.identify.v2_soak --epochs 2000 --surfaces table
-    python -m benchmarks.identify.v2_soak --drive v3              # v3's floors, into results/identify/v3_soak.json
+    python -m benchmarks.identify.v2_soak --drive v4              # v4's floors, into results/identify/v4_soak.json
 
 Each floor's preset in the default box, sensor noise on, uniformly random actions; an episode is the
 registered 9,600 epochs, then a reset to a seeded random pose. A ``SimulationError`` is counted and

@@ -99,11 +99,11 @@ def floor_envs() -> tuple[str, ...]:
 
     return tuple(f"RobotinoBox-{v}" for v in SURFACE_DRIVES)
 #: the drive factor's other level: the version before the study's own (v0's: v1)
-_OTHER_DRIVE = {"RobotinoBox-v3": "RobotinoBox-v2", "RobotinoBox-v2": "RobotinoBox-v1", "RobotinoBox-v1": "RobotinoBox-v0", "RobotinoBox-v0": "RobotinoBox-v1"}
+_OTHER_DRIVE = {"RobotinoBox-v4": "RobotinoBox-v3", "RobotinoBox-v3": "RobotinoBox-v2", "RobotinoBox-v2": "RobotinoBox-v1", "RobotinoBox-v1": "RobotinoBox-v0", "RobotinoBox-v0": "RobotinoBox-v1"}
 
 
 def study(env_id: str = PUBLISHED_ENV, surface: str | None = None) -> tuple[Cell, dict[str, dict[str, Cell]]]:
-    """The study's default cell and factors around ``env_id`` on ``surface`` (RobotinoBox-v2's or -v3's
+    """The study's default cell and factors around ``env_id`` on ``surface`` (RobotinoBox-v2's, -v3's or -v4's
     floor, or None): every cell is the default cell with one thing changed; the drive factor sets the version
     before (:data:`_OTHER_DRIVE`, on its own floor). ``study()`` is the published RobotinoBox-v1 study."""
     floor = (("surface", surface),) if surface is not None else ()

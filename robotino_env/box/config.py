@@ -147,7 +147,7 @@ class BoxConfig:
         start_clearance: float = 0.05,
         utility_accel_unit: str = "g",
         xml_file: str | Path | None = None,
-        drive: str | Drive = "v3",
+        drive: str | Drive = "v4",
         ramp_time: float | None = None,
         torque_limit: float | None = None,
         surface: str | None = None,

@@ -60,7 +60,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     The MJCF model is ``assets/robotino/scene.xml`` (robot in ``robotino.xml``); its README gives the
     sources and every measured figure of the drive. Each omniwheel is a sphere on a ball joint, driven
     by a velocity servo about the hull-fixed axle, so the free rotation about the drive direction
-    plays the passive rollers. The drive (``robotino_env.drive``): v3, the default, and v2 are
+    plays the passive rollers. The drive (``robotino_env.drive``): v4, the default, v3 and v2 are
     identified on a real Robotino's recordings: a dead time before each wheel's velocity servo, the
     floor's rolling resistance and slip, currents set by the floor rather than by the speed
     (``surface=``, brown by default; Version History). v1 has the real drive's shape (set-points
@@ -129,9 +129,9 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     | ``arena_size`` | (1.5, 0.9) | interior length (x) and width (y), m (**choice**: both end walls within IR range across the short side) |
     | ``speed`` | 0.15 | set-point, m/s (AUTHORS: 150 mm/s); at most what the servos' ctrlrange commands, 0.4 m/s |
     | ``epoch_duration``, ``sample_rate`` | 0.5, 10.0 | s per epoch, samples per s; a whole number of samples, at most 100,000 physics steps an epoch |
-    | ``drive`` | "v3" | "v3", "v2", "v1", "v0" or a ``Drive``; ``ramp_time`` (s, with the dead time at most the epoch) and ``torque_limit`` (N m, in (0, 2]) override its values |
-    | ``surface`` | None | the floor of ``drive="v3"`` or ``"v2"``: "gray", "green", "brown", "table" (None: brown) |
-    | ``timestep`` | the drive's (v3: brown 4 ms, table 2.5 ms, carpets 1.25 ms; v0-v2 5 ms, v2's carpets 1.25 ms) | in [0.1 ms, 10 ms], ``1 / (sample_rate * timestep)`` whole (model README, "The timestep bound") |
+    | ``drive`` | "v4" | "v4", "v3", "v2", "v1", "v0" or a ``Drive``; ``ramp_time`` (s, with the dead time at most the epoch) and ``torque_limit`` (N m, in (0, 2]) override its values |
+    | ``surface`` | None | the floor of ``drive="v4"``, ``"v3"`` or ``"v2"``: "gray", "green", "brown", "table" (None: brown) |
+    | ``timestep`` | the drive's (v4: brown 4 ms, table 2.5 ms, gray 1.25 ms, green 1 ms; v3: green 1.25 ms, the rest as v4; v0-v2 5 ms, v2's carpets 1.25 ms) | in [0.1 ms, 10 ms], ``1 / (sample_rate * timestep)`` whole (model README, "The timestep bound") |
     | ``sensor_noise`` | True | Gaussian noise per sample: ``ir_noise`` 0.10 (relative), ``current_noise`` 0.02 A, ``accel_noise`` 0.05 m/s^2 (**choice**) |
     | ``current_offset``, ``torque_constant`` | the drive's | A in [0, 2]; N m/A > 0 |
     | ``bumper_threshold`` | 1.0 | mean contact force over a sample that closes the switch, N (**choice**) |
@@ -163,7 +163,13 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     the origin, which would teleport the robot).
 
     ## Version History
-    - v3 (the default): v2's drive form and its sourced and chosen constants, refit on the same
+    - v4 (the default): v3's drive form, refit on the same recordings with a speed shortfall per floor
+      (on the table the motors fall further short of their set-points than their current says) and the
+      torque limit raised from 1.2 to 1.3 N m (the recorded starts draw more than 1.2 N m gives, and at
+      1.2 the starts on gray lagged the recorded ones), each floor fit at its own timestep. Timesteps:
+      v3's, green 1 ms (its spinning stall converges there). Figures: ``assets/robotino/README.md``,
+      "The v4 drive".
+    - v3: v2's drive form and its sourced and chosen constants, refit on the same
       recordings with two more constants: each floor's own axle friction, what a turning wheel loses
       on that floor whatever the direction of the body's motion (in its current and its set-point, not
       in the physics), and a speed shortfall shared by every floor (fitted near nothing). A slow motor
@@ -210,7 +216,7 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
         width: int = 480,
         height: int = 360,
         xml_file: str | Path | None = None,
-        drive: str | Drive = "v3",
+        drive: str | Drive = "v4",
         ramp_time: float | None = None,
         torque_limit: float | None = None,
         surface: str | None = None,

@@ -116,7 +116,7 @@ class BoxPhysics:
         drive = config.drive
         self._n_substeps, self._frame_skip, self._noisy = config.n_substeps, config.frame_skip, config.sensor_noise
         self._box_limits = config.box_limits
-        self._shortfall = drive.shortens  # the servo falls short (Drive.servo_setpoint: v2, v3)
+        self._shortfall = drive.shortens  # the servo falls short (Drive.servo_setpoint: v2 to v4)
         self._sensor_kwargs = {
             "current_offset": config.current_offset, "current_per_speed": drive.current_per_speed,
             "torque_constant": config.torque_constant, "bumper_threshold": config.bumper_threshold,

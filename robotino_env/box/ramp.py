@@ -50,13 +50,13 @@ class SetpointRamp:
 
     def epoch_control(self, start: np.ndarray, target: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Fill ``out`` (..., frame_skip, nu) with an epoch's set-points from ``start`` to ``target``
-        (each (..., nu)), then the servo's shortfall (``Drive.servo_setpoint``: v2, v3)."""
+        (each (..., nu)), then the servo's shortfall (``Drive.servo_setpoint``: v2 to v4)."""
         if self.profile is None:
             out[...] = target[..., None, :]
         else:
             np.multiply(self.profile, (target - start)[..., None, :], out=out)
             out += start[..., None, :]
-        if self.drive.shortens:  # v2, v3: the servo falls short (axle friction over kv, speed shortfall)
+        if self.drive.shortens:  # v2 to v4: the servo falls short (axle friction over kv, speed shortfall)
             out[...] = self.drive.servo_setpoint(out)
         return out
 

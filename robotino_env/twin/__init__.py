@@ -1,7 +1,7 @@
 """A RobotinoBox simulation that speaks the Robotino's REST API: the twin of a real robot.
 
     python -m robotino_env.twin --port 8080 [--time-scale 1.0] [--clock wall|lockstep]
-                                [--env RobotinoBox-v3] [--env-kwargs JSON] [--seed S]
+                                [--env RobotinoBox-v4] [--env-kwargs JSON] [--seed S]
                                 [--host 127.0.0.1] [--token TOKEN]
 
 The robot's endpoints (``robotino_env.rest``) live under ``/data/``; the simulation's own
@@ -28,7 +28,7 @@ up to one sample (plus the time to simulate it). ``lockstep``: samples run only 
 
 **Drive.** An omnidrive command ``[vx, vy, omega]`` becomes wheel set-points (API2's inverse
 kinematics, ``robot.wheel_speeds``) at the physics step of its arrival (its simulated time, rounded
-up to the env's physics-step grid: 4 ms on RobotinoBox-v3's default floor, 5 ms on v2's), and reaches the servos along RobotinoBox's ramp (``drive.ramp_share``) from
+up to the env's physics-step grid: 4 ms on RobotinoBox-v4's default floor, 5 ms on v2's), and reaches the servos along RobotinoBox's ramp (``drive.ramp_share``) from
 the set-point the wheels had then. A command equal to the current one only feeds the watchdog.
 200 ms of simulated time without a command (``rest.WATCHDOG_S``) set the set-points to zero, as on
 the robot. With the commands at the epoch boundaries, this is RobotinoBox's ``step``, number for

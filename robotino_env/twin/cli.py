@@ -26,7 +26,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", choices=("wall", "lockstep"), default="wall",
                    help="wall: the simulation runs with the scaled wall clock; lockstep: only on POST /sim/advance "
                         "(default wall)")  # fmt: skip
-    p.add_argument("--env", default="RobotinoBox-v3", help="the RobotinoBox version to simulate (default RobotinoBox-v3)")
+    p.add_argument("--env", default="RobotinoBox-v4", help="the RobotinoBox version to simulate (default RobotinoBox-v4)")
     p.add_argument("--env-kwargs", default="{}", help="JSON object of the env's keyword arguments (default {})")
     p.add_argument("--seed", type=int, default=None, help="seed of the first reset (default: none)")
     p.add_argument("--token", default=None,

@@ -132,7 +132,7 @@ class TwinServer(socketserver.ThreadingMixIn, socketserver.TCPServer):
         self.close()
 
 
-def start_twin(port: int = 0, clock: str = "lockstep", time_scale: float = 1.0, env_id: str = "RobotinoBox-v3",
+def start_twin(port: int = 0, clock: str = "lockstep", time_scale: float = 1.0, env_id: str = "RobotinoBox-v4",
                env_kwargs: dict[str, Any] | None = None, seed: int | None = None, **server: Any) -> TwinServer:  # fmt: skip
     """A twin serving on 127.0.0.1 in a background thread (``port`` 0: a free port, see ``.port``).
 

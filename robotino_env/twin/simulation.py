@@ -108,7 +108,7 @@ class TwinSimulation:
     :param time_scale: simulated seconds per wall second (wall clock only), > 0.
     """
 
-    def __init__(self, env_id: str = "RobotinoBox-v3", env_kwargs: dict[str, Any] | None = None,
+    def __init__(self, env_id: str = "RobotinoBox-v4", env_kwargs: dict[str, Any] | None = None,
                  clock: str = "wall", time_scale: float = 1.0, seed: int | None = None) -> None:  # fmt: skip
         if clock not in ("wall", "lockstep"):
             raise ValueError(f'clock must be "wall" or "lockstep", got {clock!r}')

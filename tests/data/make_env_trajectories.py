@@ -1,7 +1,7 @@
 """Make ``env_trajectories.npz``: what each RobotinoBox version did, epoch by epoch, for a fixed seed.
 
 v0's and v1's were written with the env code of commit 7560662 (the code the published v0 figures
-and the v1 runs of ``assets/data`` were made with); v2's and then v3's were added to the file with the
+and the v1 runs of ``assets/data`` were made with); v2's, v3's and then v4's were added to the file with the
 code that registered them, the arrays already in the file left as they were (a version the file holds
 is never written again):
 

@@ -229,7 +229,7 @@ def identify_section(folder: Path, records: Records) -> list[str]:
     if records.has(floors):
         head, *rest = floors.read_text().rstrip("\n").splitlines()
         lines += ["### The held-out runs per floor", "",
-                  f"From `{records.shown(floors)}`: RobotinoBox's drive versions (v3 / v2 / v1 / v0 in the headers: "
+                  f"From `{records.shown(floors)}`: RobotinoBox's drive versions (v4 / v3 / v2 / v1 / v0 in the headers: "
                   "the simulation with that drive; rec: the recording) replayed with the set-points and timing of "
                   "a real Robotino's recorded runs (`assets/data/wheel-slippage/`), on the runs held out of the "
                   f"fit: {head.lstrip('# ').split('(', 1)[-1].rstrip(')')}.",
@@ -238,32 +238,34 @@ def identify_section(folder: Path, records: Records) -> list[str]:
                   "```bash", "python -m benchmarks.identify", "```", ""]
     for checks in records.glob(f"{folder.name}/v*_checks*.json"):
         c = _load(checks)
-        drive, cfg = record_drive(c), c["config"]
-        box_epochs = cfg["box_epochs"]
-        tol = c["tolerance_percent"]
-        rows = [[s, f"{float(ts) * 1000:g} ms", f"{row['worst_free']:.2f}", f"{row['worst_box']:.2f}" if box_epochs else "-",
-                 "yes" if row["worst_free"] <= tol["free"] and row["worst_box"] <= tol["box"] else "no"]
-                for s, f in c["floors"].items() for ts, row in f["timesteps"].items()]
-        ref = cfg["reference"] * 1000
-        box = f" and in the default box ({box_epochs} random actions per seed)" if box_epochs else " (no box runs)"
-        surfaces = list(c["floors"])  # a merged record keeps its first part's config
-        command = ("python -m benchmarks.identify.v2_checks" + (f" --drive {drive}" if drive != "v2" else "")
-                   + (f" --surfaces {' '.join(surfaces)}" if len(surfaces) < 4 else "")
-                   + (f" --timesteps {' '.join(f'{t:g}' for t in cfg['timesteps'])}" if cfg.get("timesteps") else "")
-                   + (f" --seeds {' '.join(map(str, cfg['seeds']))}" if cfg["seeds"] != [0, 1, 2] else "")
-                   + (f" --epochs {cfg['epochs']}" if cfg["epochs"] != 400 else "")
-                   + (" --box-epochs 0" if not box_epochs else ""))
-        lines += [f"### Convergence of each floor's preset, RobotinoBox-{drive}"
-                  + (f", {cfg['epochs']} epochs a seed" if cfg["epochs"] != 400 else ""), "",
+        drive, tol = record_drive(c), c["tolerance_percent"]
+        # a merged record (v2_checks --merge) keeps each part's config: each part is shown with its own
+        parts = [(cfg, [s for s in cfg["surfaces"] if s in c["floors"]]) for cfg in c["configs"]] if c.get("configs") \
+            else [(c["config"], list(c["floors"]))]
+        lines += [f"### Convergence of each floor's preset, RobotinoBox-{drive} (`{checks.name}`)", "",
                   f"From `{records.shown(checks)}`: RobotinoBox-{drive}, each floor's preset at its own timestep "
-                  f"against a reference of {ref:g} ms, on a free floor (switch peaks, forward and stall currents, "
-                  f"per seed the mean utility and its terms over {cfg['epochs']} random actions; seeds "
-                  f"{', '.join(map(str, cfg['seeds']))}){box}. Worst: the largest difference to the "
-                  "reference, in %.", "",
-                  *table(["floor", "timestep", "worst difference, free floor (%)", "worst difference, box (%)",
-                          f"within {tol['free']:g} % (free) and {tol['box']:g} % (box)"], rows), "",
-                  versions_line(c.get("versions")), "",
-                  "```bash", command, "```", ""]
+                  f"(or those named) against a reference of {c['config']['reference'] * 1000:g} ms. Worst: the "
+                  "largest difference to the reference, in %.", ""]
+        for cfg, surfaces in parts:
+            box_epochs = cfg["box_epochs"]
+            rows = [[s, f"{float(ts) * 1000:g} ms", f"{row['worst_free']:.2f}",
+                     f"{row['worst_box']:.2f}" if box_epochs else "-",
+                     "yes" if row["worst_free"] <= tol["free"] and row["worst_box"] <= tol["box"] else "no"]
+                    for s in surfaces for ts, row in c["floors"][s]["timesteps"].items()]
+            box = f" and in the default box ({box_epochs} random actions per seed)" if box_epochs else " (no box runs)"
+            command = ("python -m benchmarks.identify.v2_checks" + (f" --drive {drive}" if drive != "v2" else "")
+                       + (f" --surfaces {' '.join(surfaces)}" if len(surfaces) < 4 else "")
+                       + (f" --timesteps {' '.join(f'{t:g}' for t in cfg['timesteps'])}" if cfg.get("timesteps") else "")
+                       + (f" --seeds {' '.join(map(str, cfg['seeds']))}" if cfg["seeds"] != [0, 1, 2] else "")
+                       + (f" --epochs {cfg['epochs']}" if cfg["epochs"] != 400 else "")
+                       + (f" --box-epochs {box_epochs}" if box_epochs != 200 else ""))
+            lines += [f"{', '.join(surfaces)}: on a free floor (switch peaks, forward and stall currents, per seed the "
+                      f"mean utility and its terms over {cfg['epochs']} random actions; seeds "
+                      f"{', '.join(map(str, cfg['seeds']))}){box}.", "",
+                      *table(["floor", "timestep", "worst difference, free floor (%)", "worst difference, box (%)",
+                              f"within {tol['free']:g} % (free) and {tol['box']:g} % (box)"], rows), "",
+                      "```bash", command, "```", ""]
+        lines += [versions_line(c.get("versions")), ""]
     return lines
 
 
@@ -433,7 +435,7 @@ KINDS: dict[str, tuple[str, str, str, Any]] = {
     "agent_memory": ("Memory of a learning agent", "One fresh process learning online on RobotinoBox-v1 (correlation "
                      "metric, one thread, seed 0): its resident memory, the agent's own arrays and the step times "
                      "at each checkpoint.", "python -m benchmarks.speed agent", memory_rows),
-    "soak": ("An identified drive soaked", "RobotinoBox-v2 (or the record's drive, v3) on each floor's preset, "
+    "soak": ("An identified drive soaked", "RobotinoBox-v2 (or the record's drive, v3 or v4) on each floor's preset, "
              "uniformly random actions, episodes of 9,600 epochs: refused states and non-finite values counted, and "
              "the time it took.",
              "python -m benchmarks.identify.v2_soak", soak_rows),

@@ -321,9 +321,9 @@ V3_FIT = {
 V3_TIMESTEP = {"gray": 0.00125, "green": 0.00125, "brown": 0.004, "table": 0.0025}
 
 #: RobotinoBox-v4's physics timestep per floor (s): v3's, but green at 1 ms. At v4's torque limit of
-#: 1.3 N m green's stall current (its wheels spin: the traction limit is below the torque limit) is
-#: 3.4 % off 0.25 ms's at 1.25 ms and 2.1 % at 1 ms. The fit (benchmarks.identify.fit --form v4) runs
-#: each floor at these.
+#: 1.3 N m with v3's other constants, green's stall current (its wheels spin: the traction limit is below
+#: the torque limit) is 3.4 % off 0.25 ms's at 1.25 ms and 2.1 % at 1 ms; with V4_FIT 2.5 % at both.
+#: The fit (benchmarks.identify.fit --form v4) runs each floor at these.
 V4_TIMESTEP = {"gray": 0.00125, "green": 0.001, "brown": 0.004, "table": 0.0025}
 
 #: RobotinoBox-v3: v2's drive form and sourced and chosen constants, refit with an axle friction per floor
@@ -392,7 +392,8 @@ def get_drive(drive: "str | Drive", surface: str | None = None) -> Drive:
     drive (v2, v3, v4 only)."""
     if surface is not None:
         if not isinstance(drive, str) or drive not in SURFACE_DRIVES:
-            raise ValueError(f"surface= applies to drive={' or '.join(map(repr, SURFACE_DRIVES))} only, got drive={drive!r}")
+            names = [repr(d) for d in SURFACE_DRIVES]
+            raise ValueError(f"surface= applies to drive={', '.join(names[:-1])} or {names[-1]} only, got drive={drive!r}")
         if surface not in SURFACE_DRIVES[drive]:
             raise ValueError(f"surface must be one of {list(V2_SURFACES)}, got {surface!r}")
         return SURFACE_DRIVES[drive][surface]

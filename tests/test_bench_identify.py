@@ -474,7 +474,7 @@ def test_v2_surface_argument_and_default():
         assert pickle.loads(pickle.dumps(e)).drive == e.drive  # EzPickle carries the surface
     assert frictions == [V2_WHEEL_FRICTION[s] for s in ("gray", "green", "brown", "table")]
     assert frictions[0] > frictions[2] > frictions[3] > 0  # carpet > brown > table
-    with pytest.raises(ValueError, match="surface= applies to drive='v2' or 'v3' only"):
+    with pytest.raises(ValueError, match="surface= applies to drive='v2', 'v3' or 'v4' only"):
         RobotinoBoxEnv(drive="v1", surface="gray")
     with pytest.raises(ValueError, match="surface must be one of"):
         RobotinoBoxEnv(drive="v2", surface="carpet")
@@ -507,7 +507,7 @@ def test_v2_checks_against_the_reference_and_the_committed_figures(tmp_path):
 @pytest.mark.slow
 def test_the_command_reproduces_the_committed_tables_and_the_readme_shows_them(tmp_path):
     """``python -m benchmarks.identify`` on the committed recordings gives the committed tables again
-    (v0 to v3, every floor, body speed included), and the model README quotes floors.md."""
+    (v0 to v4, every floor, body speed included), and the model README quotes floors.md."""
     from benchmarks.identify.__main__ import main
 
     main(["--no-plots", "--out", str(tmp_path)])
@@ -516,7 +516,7 @@ def test_the_command_reproduces_the_committed_tables_and_the_readme_shows_them(t
         assert (tmp_path / name).read_text() == (committed / name).read_text(), name
     readme = (ROOT / "assets" / "robotino" / "README.md").read_text()
     rows = [ln for ln in (committed / "floors.md").read_text().splitlines() if ln.startswith("| ")]
-    assert len(rows) == 15 and all(ln in readme for ln in rows)  # three tables: the floors, v3's and v2's targets
+    assert len(rows) == 20 and all(ln in readme for ln in rows)  # four tables: the floors, v4's, v3's and v2's targets
 
 
 def test_floor_targets_by_hand():
@@ -596,7 +596,7 @@ def test_the_model_readmes_v3_figures_are_the_committed_records():
     the speed rows are v3_speed.json's and the soak rows v3_soak.json's."""
     identify = ROOT / "assets" / "data" / "identify"
     readme = " ".join((ROOT / "assets" / "robotino" / "README.md").read_text().split())
-    section = readme.split("### The v3 drive", 1)[1].split("## The utility's acceleration unit", 1)[0]
+    section = readme.split("### The v3 drive", 1)[1].split("### The v4 drive", 1)[0]
     load = lambda name: json.loads((identify / name).read_text())  # noqa: E731
     checks = load("v3_checks.json")
     for floor, f in checks["floors"].items():
@@ -619,4 +619,44 @@ def test_the_model_readmes_v3_figures_are_the_committed_records():
         assert (f"| {r['env']} | {r['timestep'] * 1000:g} ms | {r['env_epochs_per_s']:.0f} | "
                 f"{r['real_time_factor']:.0f}x |") in section
     for floor, f in load("v3_soak.json")["floors"].items():
+        assert f"| {floor} |" in section and f"{f['epochs']:,} of 100,000 | {f['refusals']} | {f['non_finite']} |" in section
+
+
+def test_the_model_readmes_v4_figures_are_the_committed_records():
+    """The model README's v4 section quotes its records: the fit's time, costs and dead time
+    (fit-v4.json), the convergence table (v4_checks.json's worst values), the carpets over 400 epochs
+    (v4_checks_carpets_400.json), green at finer timesteps (v4_checks_green_fine.json) and over 6,400
+    epochs (v4_checks_green_6400.json), the speed rows (v4_speed.json) and the soak rows (v4_soak.json)."""
+    identify = ROOT / "assets" / "data" / "identify"
+    readme = " ".join((ROOT / "assets" / "robotino" / "README.md").read_text().split())
+    section = readme.split("### The v4 drive", 1)[1].split("## The utility's acceleration unit", 1)[0]
+    load = lambda name: json.loads((identify / name).read_text())  # noqa: E731
+    fitted = load("fit-v4.json")
+    assert f"`assets/data/identify/fit-v4.json`, {fitted['seconds']:.0f} s," in section
+    assert f"stage 1 stops at a cost of {fitted['info']['steady1']['cost']:,.1f}" in section
+    assert f"stage 3 stops at its {fitted['info']['steady']['nfev']} evaluations, cost {fitted['info']['steady']['cost']:,.1f}" in section
+    assert f"picks a {fitted['params']['dead_time'] * 1000:.0f} ms dead time and no ramp" in section
+    assert fitted["params"]["ramp_time"] == 0.0
+    for floor, f in load("v4_checks.json")["floors"].items():
+        (ts, row), = f["timesteps"].items()
+        assert _worst_row(floor, ts, row) in section, floor
+    short = load("v4_checks_carpets_400.json")["floors"]
+    worst = lambda f, part: max(f[part].values(), key=abs)  # noqa: E731
+    for floor, name in (("gray", "gray"), ("green", "green")):
+        (_, row), = short[floor]["timesteps"].items()
+        off = row["percent_off"]
+        assert f"{name} {worst(off, 'free'):+.2f} % free, {worst(off, 'box'):+.2f} % in the box" in section or \
+            f"{name} {worst(off, 'free'):+.2f} % and {worst(off, 'box'):+.2f} %" in section, floor
+    seeds = short["gray"]["timesteps"]["0.00125"]["percent_off"]["free"]
+    assert " / ".join(f"{seeds[f'motor_inc/seed{s}']:+.2f}" for s in range(3)) + " %" in section
+    fine = load("v4_checks_green_fine.json")["floors"]["green"]["timesteps"]
+    assert (f"{worst(fine['0.000625']['percent_off'], 'free'):+.2f} % and "
+            f"{worst(fine['0.0005']['percent_off'], 'free'):+.2f} %, in `motor_inc`") in section
+    long = load("v4_checks_green_6400.json")["floors"]["green"]["timesteps"]["0.001"]["percent_off"]["free"]
+    rnd = max((k for k in long if "/seed" in k), key=lambda k: abs(long[k]))
+    assert f"green's worst mean is {long[rnd]:+.2f} % ({rnd})" in section
+    for r in load("v4_speed.json")["results"]:
+        assert (f"| {r['env']} | {r['timestep'] * 1000:g} ms | {r['env_epochs_per_s']:.0f} | "
+                f"{r['real_time_factor']:.0f}x |") in section
+    for floor, f in load("v4_soak.json")["floors"].items():
         assert f"| {floor} |" in section and f"{f['epochs']:,} of 100,000 | {f['refusals']} | {f['non_finite']} |" in section

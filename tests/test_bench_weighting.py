@@ -372,6 +372,10 @@ def test_the_study_around_a_v2_floor_has_the_same_cells_on_that_floor(tmp_path):
     assert factors3["drive"] == {"v3": base3, "v2": W.Cell(env_id="RobotinoBox-v2", env_kwargs=(("surface", "table"),))}
     assert W.study("RobotinoBox-v3")[1]["drive"]["v2"] == W.Cell(env_id="RobotinoBox-v2")  # no floor given: each default
     assert factors3["floor"]["gray"] == W.Cell(env_id="RobotinoBox-v3", env_kwargs=(("surface", "gray"),))
+    # v4: its drive factor against v3, on the same floor; the floor factor on v4's floors
+    base4, factors4 = W.study("RobotinoBox-v4", "green")
+    assert factors4["drive"] == {"v4": base4, "v3": W.Cell(env_id="RobotinoBox-v3", env_kwargs=(("surface", "green"),))}
+    assert factors4["floor"]["table"] == W.Cell(env_id="RobotinoBox-v4", env_kwargs=(("surface", "table"),))
     assert factors3["floor"]["table"] is base3 and base3.env_kwargs == (("surface", "table"),)
     parsed, _ = cli.parse_weighting(["weighting", "--env", "RobotinoBox-v3", "--surface", "green"])
     assert parsed.surface == "green" and parsed.env_id == "RobotinoBox-v3"

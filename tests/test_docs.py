@@ -234,3 +234,29 @@ def test_the_checks_find_what_they_look_for(tmp_path):
     assert argument_problems([rows[0], ("b", "0.6"), ("c", "g")], f) == [
         "b: default 0.6 in the table, 0.5 in the code", "c: default 'g' in the table is not a Python literal"]
     assert argument_problems([("a", "1"), rows[1], rows[2]], f) == ["a: required in the code, default 1 in the table"]
+
+
+def test_the_preset_tables_v4_column_is_v4s_preset():
+    """The RobotinoBox page's preset table gives, in its v4 column, each constant of every floor's v4
+    preset as ``robotino_env.drive.DRIVES_V4`` holds it (4 significant digits), brown's first."""
+    from robotino_env.drive import DRIVES_V4
+
+    text = (DOCS / "envs" / "robotinobox.md").read_text()
+    table = text[text.index("The presets (`DRIVE_V0`"):text.index("Measured on a free floor")]
+    rows = {ln.split("|")[1].strip(): ln.split("|")[6].strip() for ln in table.splitlines() if ln.startswith("| ")}
+    assert rows[""].startswith("v4 (brown")
+    g = lambda x: f"{x:.4g}"  # noqa: E731
+    brown = DRIVES_V4["brown"]
+    assert rows["servo gain kv"] == f"{g(brown.servo_gain)} N m s/rad"
+    assert rows["torque limit"] == f"{g(brown.torque_limit)} N m"
+    assert rows["dead time, ramp"].startswith(f"{brown.dead_time * 1000:g} ms, 0") and brown.ramp_time == 0.0
+    assert rows["no-load current I0, c"] == f"{g(brown.current_offset)} A, {g(brown.current_per_speed)} A s/rad"
+    for name, field, unit in (("wheel friction", "wheel_friction", "N m"), ("axle friction", "axle_friction", "N m"),
+                              ("speed shortfall", "speed_shortfall", "rad/s at the wheel"),
+                              ("rolling radius", "rolling_radius", "m")):
+        others = ", ".join(f"{s} {g(getattr(DRIVES_V4[s], field))}" for s in ("gray", "green", "table"))
+        assert rows[name] == f"{g(getattr(brown, field))} {unit} ({others})", name
+    ms = lambda s: f"{DRIVES_V4[s].timestep * 1000:g} ms"  # noqa: E731
+    assert rows["timestep"] == f"{ms('brown')} (gray {ms('gray')}, green {ms('green')}; table {ms('table')})"
+    cf = {s: DRIVES_V4[s].contact_friction or 1.0 for s in DRIVES_V4}
+    assert rows["wheel-floor friction"] == f"{cf['brown']:.1f} (gray, green {cf['gray']:.1f}; table {cf['table']:.1f})"

@@ -147,7 +147,7 @@ def test_drive_presets_and_overrides():
     assert env.drive.torque_limit == 1.2 and env.drive.ramp_time == 0.1 and env.drive.name == "v1, modified"
     np.testing.assert_allclose(env.model.actuator_forcerange, [[-1.2, 1.2]] * 3)
     with pytest.raises(ValueError, match="drive must be one of"):
-        RobotinoBoxEnv(drive="v4")
+        RobotinoBoxEnv(drive="v5")
     with pytest.raises(ValueError, match="integrator"):
         Drive("x", "verlet", 0.0, 1.0, 0.8, 0.25, 0.0, 0.05, 0.005)
     with pytest.raises(TypeError, match="servo_gain"):

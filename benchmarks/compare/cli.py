@@ -136,7 +136,7 @@ def parse_args(argv: list[str] | None = None) -> CompareArgs:
     args = replace(args, hyperparams=tuple(f"{a}={f}" for a, f in files.items()))
     import gymnasium as gym
 
-    import robotino_env  # noqa: F401  registers RobotinoBox-v0 to -v3
+    import robotino_env  # noqa: F401  registers RobotinoBox-v0 to -v4
 
     if args.env_id not in gym.registry:
         p.error(f"--env {args.env_id!r} is not a registered Gymnasium env (RobotinoBox: {', '.join(robotino_env.ENV_IDS)})")

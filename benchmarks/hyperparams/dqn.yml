@@ -1,6 +1,6 @@
 # Stable-Baselines3 DQN on RobotinoBox-v0, in the RL Baselines3 Zoo layout (hyperparams/dqn.yml).
 # `python -m benchmarks.compare --hp-sets default` uses the `default` block alone;
-# `--hp-sets zoo` uses `default` updated by the block of the env (RobotinoBox-v0 to -v3).
+# `--hp-sets zoo` uses `default` updated by the block of the env (RobotinoBox-v0 to -v4).
 # The env blocks are whole RL Zoo blocks (policy, n_timesteps) for `python -m rl_zoo3.train`;
 # benchmarks.compare ignores n_timesteps: its budget comes from `--steps`, and exploration_fraction
 # is a share of it. No observation normalisation (as the Zoo's CartPole).
@@ -43,7 +43,8 @@ RobotinoBox-v0: &zoo
   policy_kwargs:
     net_arch: [256, 256]
 
-# The same values for RobotinoBox-v1, -v2 and -v3 (the drive changed, not the task).
+# The same values for RobotinoBox-v1 to -v4 (the drive changed, not the task).
 RobotinoBox-v1: *zoo
 RobotinoBox-v2: *zoo
 RobotinoBox-v3: *zoo
+RobotinoBox-v4: *zoo

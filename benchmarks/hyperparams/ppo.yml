@@ -1,6 +1,6 @@
 # Stable-Baselines3 PPO on RobotinoBox-v0, in the RL Baselines3 Zoo layout (hyperparams/ppo.yml).
 # `python -m benchmarks.compare --hp-sets default` uses the `default` block alone;
-# `--hp-sets zoo` uses `default` updated by the block of the env (RobotinoBox-v0 to -v3).
+# `--hp-sets zoo` uses `default` updated by the block of the env (RobotinoBox-v0 to -v4).
 # The env blocks are whole RL Zoo blocks (policy, n_timesteps), so the Zoo's own trainer reads them:
 #   python -m rl_zoo3.train --algo ppo --env RobotinoBox-v2 --gym-packages robotino_env -conf benchmarks/hyperparams/ppo.yml
 # benchmarks.compare ignores n_timesteps: its budget comes from `--steps`, every step of every one of
@@ -37,7 +37,8 @@ RobotinoBox-v0: &zoo
   learning_rate: lin_0.001
   clip_range: lin_0.2
 
-# The same values for RobotinoBox-v1, -v2 and -v3 (the drive changed, not the task).
+# The same values for RobotinoBox-v1 to -v4 (the drive changed, not the task).
 RobotinoBox-v1: *zoo
 RobotinoBox-v2: *zoo
 RobotinoBox-v3: *zoo
+RobotinoBox-v4: *zoo

@@ -86,7 +86,7 @@ def _check_env_id(p: argparse.ArgumentParser, env_id: str) -> None:
     """An unknown --env fails here, before any run starts (not once per run)."""
     import gymnasium as gym
 
-    import robotino_env  # noqa: F401  registers RobotinoBox-v0 to -v3
+    import robotino_env  # noqa: F401  registers RobotinoBox-v0 to -v4
 
     if env_id not in gym.registry:
         p.error(f"--env {env_id!r} is not a registered Gymnasium env (RobotinoBox: {', '.join(robotino_env.ENV_IDS)})")

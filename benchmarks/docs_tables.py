@@ -239,9 +239,14 @@ def identify_section(folder: Path, records: Records) -> list[str]:
     for checks in records.glob(f"{folder.name}/v*_checks*.json"):
         c = _load(checks)
         drive, tol = record_drive(c), c["tolerance_percent"]
-        # a merged record (v2_checks --merge) keeps each part's config: each part is shown with its own
-        parts = [(cfg, [s for s in cfg["surfaces"] if s in c["floors"]]) for cfg in c["configs"]] if c.get("configs") \
-            else [(c["config"], list(c["floors"]))]
+        # a merged record (v2_checks --merge) keeps each part's config: each part is shown with its own, a floor
+        # with the last part that ran it (the merge keeps that part's figures)
+        configs = c.get("configs") or [c["config"]]
+        owner = {s: i for i, cfg in enumerate(configs) for s in cfg["surfaces"] if s in c["floors"]}
+        if not c.get("configs"):
+            owner = {s: 0 for s in c["floors"]}
+        parts = [(cfg, [s for s in c["floors"] if owner.get(s) == i]) for i, cfg in enumerate(configs)]
+        parts = [(cfg, surfaces) for cfg, surfaces in parts if surfaces]
         lines += [f"### Convergence of each floor's preset, RobotinoBox-{drive} (`{checks.name}`)", "",
                   f"From `{records.shown(checks)}`: RobotinoBox-{drive}, each floor's preset at its own timestep "
                   f"(or those named) against a reference of {c['config']['reference'] * 1000:g} ms. Worst: the "
@@ -258,13 +263,20 @@ def identify_section(folder: Path, records: Records) -> list[str]:
                        + (f" --timesteps {' '.join(f'{t:g}' for t in cfg['timesteps'])}" if cfg.get("timesteps") else "")
                        + (f" --seeds {' '.join(map(str, cfg['seeds']))}" if cfg["seeds"] != [0, 1, 2] else "")
                        + (f" --epochs {cfg['epochs']}" if cfg["epochs"] != 400 else "")
-                       + (f" --box-epochs {box_epochs}" if box_epochs != 200 else ""))
+                       + (f" --box-epochs {box_epochs}" if box_epochs != 200 else "")
+                       + (" --speed-timesteps" if cfg.get("speed_timesteps") == [] else "")
+                       + (f" --out {cfg['out']}" if c.get("configs") and cfg.get("out") else ""))
             lines += [f"{', '.join(surfaces)}: on a free floor (switch peaks, forward and stall currents, per seed the "
                       f"mean utility and its terms over {cfg['epochs']} random actions; seeds "
                       f"{', '.join(map(str, cfg['seeds']))}){box}.", "",
                       *table(["floor", "timestep", "worst difference, free floor (%)", "worst difference, box (%)",
                               f"within {tol['free']:g} % (free) and {tol['box']:g} % (box)"], rows), "",
                       "```bash", command, "```", ""]
+        if c.get("configs"):
+            merged = " ".join(cfg["out"] for cfg in configs if cfg.get("out"))
+            lines += ["Joined into one record:", "", "```bash",
+                      f"python -m benchmarks.identify.v2_checks --drive {drive} --merge {merged} --out {records.shown(checks)}",
+                      "```", ""]
         lines += [versions_line(c.get("versions")), ""]
     return lines
 

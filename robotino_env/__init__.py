@@ -5,8 +5,8 @@ Importing the package registers ``RobotinoBox-v0`` to ``RobotinoBox-v4`` (idempo
 work.
 
 - ``RobotinoBox-v4`` (the default): v3's drive refit with each floor's own speed shortfall and a
-  torque limit of 1.3 N m, so that the robot starts on the carpets as fast as the recorded one and the
-  table's motors fall as far short of their set-points; one preset per recorded floor
+  torque limit of 1.3 N m, so that gray's starts come within 10 ms of the recorded ones (v3: 33 ms) and
+  the table's motors fall as far short of their set-points; one preset per recorded floor
   (``gym.make("RobotinoBox-v4", surface="gray")``; "brown" by default).
 - ``RobotinoBox-v3``: v2's identified drive refit with each floor's own loss at a turning wheel, so
   that a slow motor draws and lags as the recorded ones do; one preset per recorded floor. The paper's

@@ -10,8 +10,8 @@ one preset per recorded floor (``DRIVES_V2``): a dead time before the ramp, the 
 resistance and slip, the rotor's inertia and the motor's own friction. RobotinoBox-v3 (``DRIVES_V3``)
 refits v2's form with each floor's own axle friction and a speed shortfall, so that a slow motor draws
 and lags as the recorded ones do. RobotinoBox-v4 (``DRIVES_V4``) refits v3's form with a shortfall per
-floor and a torque limit of 1.3 N m, so that the robot starts as fast on the carpets and the table's
-motors fall as far short as the recorded ones. The numbers and their sources are in
+floor and a torque limit of 1.3 N m, so that gray's starts come within 10 ms of the recorded ones and
+the table's motors fall as far short as the recorded ones. The numbers and their sources are in
 ``assets/robotino/README.md``.
 """
 
@@ -126,8 +126,10 @@ class Drive:
         without drawing current for it (``servo_setpoint``; 0: none, v0-v2). A straight line of the
         recorded steady deficit (set-point minus motor speed) on the current has an intercept of
         1.6-2.2 rad/s at the shaft on every floor, which this constant would give; the v3 fit, which
-        also has each floor's axle friction, puts it at 0.0059 rad/s (0.09 at the shaft): the axle
-        friction explains the slow motors' lag (model README, "The v3 drive").
+        also has each floor's axle friction, puts one shared by every floor at 0.0059 rad/s (0.09 at
+        the shaft). The v4 fit gives each floor its own: the table's 0.073 rad/s (1.16 at the shaft),
+        where the slow motors fall further short than their current says, the others' 0.0015-0.0028
+        (model README, "The v3 drive", "The v4 drive").
 
     Every number is checked when the Drive is made (``TypeError`` for what is not a real number,
     bools included; ``ValueError`` out of range, infinity included) and stored as a Python float;
@@ -322,8 +324,9 @@ V3_TIMESTEP = {"gray": 0.00125, "green": 0.00125, "brown": 0.004, "table": 0.002
 
 #: RobotinoBox-v4's physics timestep per floor (s): v3's, but green at 1 ms. At v4's torque limit of
 #: 1.3 N m with v3's other constants, green's stall current (its wheels spin: the traction limit is below
-#: the torque limit) is 3.4 % off 0.25 ms's at 1.25 ms and 2.1 % at 1 ms; with V4_FIT 2.5 % at both.
-#: The fit (benchmarks.identify.fit --form v4) runs each floor at these.
+#: the torque limit) is 3.4 % off 0.25 ms's at 1.25 ms and 2.1 % at 1 ms; with V4_FIT it is 2.5 % off at
+#: both, so green's 1 ms is the timestep its constants were fit at, not a need of the stall. The fit
+#: (benchmarks.identify.fit --form v4) runs each floor at these.
 V4_TIMESTEP = {"gray": 0.00125, "green": 0.001, "brown": 0.004, "table": 0.0025}
 
 #: RobotinoBox-v3: v2's drive form and sourced and chosen constants, refit with an axle friction per floor
@@ -354,17 +357,20 @@ V4_FIT = {
 }
 #: RobotinoBox-v4's torque limit (N m at the wheel). In the recordings' first 0.5 s a driven motor's
 #: largest 30 ms mean current is 1.38-2.90 A on gray (median 1.99), 1.18-2.31 A on green, 0.85-2.05 A on
-#: brown and 0.77-1.79 A on the table; v3's 1.2 N m lets the model draw 1.46 A above its no-load current,
-#: and there the starts on gray lag the recorded ones by 33 ms at half the set-point (the median of the
-#: held-out runs; 10 ms at 1.3 N m with v3's other constants). At 1.3 N m brown's stall current at 4 ms is
-#: 2.6 % off 0.25 ms's; at 1.44 N m, where brown's traction limit nears the torque limit, 5.1 %, and the
-#: 2 A current channel clips it.
+#: brown and 0.77-1.79 A on the table; v3's 1.2 N m lets the model draw 1.46 A above its no-load current.
+#: With v3's other constants (benchmarks.identify.v4_choices, assets/data/identify/v4_choices.json),
+#: gray's median lag at half the set-point is +34 / +22 / +22 / +7 ms on its training runs at 1.2 / 1.3 /
+#: 1.36 / 1.44 N m, and brown's stall current at 4 ms is 0.75 / 2.6 / 5.3 / 5.1 % off 0.25 ms's (above
+#: 1.3 N m brown's traction limit nears the torque limit; at 1.44 the 2 A current channel clips it).
+#: 1.3 N m is the largest of these whose stall stays within 3 %.
 V4_TORQUE_LIMIT = 1.3
 
 #: RobotinoBox-v4's wheel-floor friction per floor (0: the XML's 1.0). On brown and the table 1.4, so that
 #: their traction limit (mu N r = 1.4 x 36 N x 0.034 m = 1.71 N m) stays clear of the 1.3 N m torque limit
-#: and a stall stalls the motors, as v2's 1.2 did for its 1.2 N m: at 1.2 brown's stall current at 4 ms is
-#: 4.0 % off 0.25 ms's, at 1.4 0.95 % (the table's 3.8 and 1.4 %). The fit runs every floor at 1.0, as v2's.
+#: and a stall stalls the motors, as v2's 1.2 did for its 1.2 N m. With v4's constants at 1.2, brown's stall
+#: current at its 4 ms is 4.0 % off 0.25 ms's, at 1.4 0.95 %; the table's at its 2.5 ms is within 0.2 % at
+#: either (at 4 ms 3.8 and 1.4 %), so on the table 1.4 is for the traction limit alone. The fit runs every
+#: floor at the XML's 1.0, as v2's fit does (benchmarks.identify.v4_choices has the figures).
 V4_CONTACT_FRICTION = {"gray": 0.0, "green": 0.0, "brown": 1.4, "table": 1.4}
 
 #: RobotinoBox-v4: v3's drive form and sourced and chosen constants, refit with a speed shortfall per floor

@@ -320,6 +320,8 @@ def test_the_v4_form_recovers_known_constants_from_synthetic_recordings():
 
 
 def test_the_fit_forms_by_hand():
+    from dataclasses import replace
+
     from benchmarks.identify import fit
 
     p = fit.Params(servo_gain=1.0, current_offset=0.0, current_per_speed=0.0, dead_time=0.0, ramp_time=0.0,
@@ -332,9 +334,24 @@ def test_the_fit_forms_by_hand():
     assert fit.params_from_json(fit.params_to_json(fit.Params(**V3_TRUE))) == fit.Params(**V3_TRUE)
     d = fit.Params(**V3_TRUE).drive("b")
     assert (d.axle_friction, d.speed_shortfall, d.wheel_friction) == (0.05, 0.08, 0.06)
-    # v4: the shortfall per surface; back to v3 its mean, to v2 none
+    # v4: the shortfall per surface (each the shared one); back to v3 its mean, to v2 none
     p4 = fit.as_form(p3, "v4")
     assert p4.form == "v4" and p4.speed_shortfall == {"a": 0.0, "b": 0.0} and p4.shortfall("zz") == 0.0
+    from3 = fit.as_form(fit.Params(**V3_TRUE), "v4")
+    assert from3.speed_shortfall == {"a": 0.08, "b": 0.08} and from3.axle_friction == {"a": 0.12, "b": 0.05}
+    from2 = fit.as_form(replace(p, speed_shortfall=0.03), "v4")
+    assert from2.axle_friction == {"a": 0.04, "b": 0.04} and from2.speed_shortfall == {"a": 0.03, "b": 0.03}
+    mixed = fit.as_form(replace(p, speed_shortfall={"a": 0.01, "b": 0.02}), "v4")  # the axle friction still shared
+    assert mixed.axle_friction == {"a": 0.04, "b": 0.04} and mixed.speed_shortfall == {"a": 0.01, "b": 0.02}
+    # the v4 form runs each floor at its v4 preset's timestep and torque limit, the others at theirs
+    floors = {"gray": 0.2, "green": 0.2, "brown": 0.05, "table": 0.01}
+    v4_floors = fit.as_form(replace(p, friction=floors), "v4")
+    assert [v4_floors.timestep(s) for s in floors] == [0.00125, 0.001, 0.004, 0.0025]
+    assert [fit.as_form(v4_floors, "v3").timestep(s) for s in floors] == [0.00125, 0.00125, 0.005, 0.005]
+    fixed = fit.params_to_json(v4_floors)["fixed"]
+    assert fixed["torque_limit"] == 1.3 and fixed["surface_timestep"] == {"gray": 0.00125, "green": 0.001,
+                                                                          "brown": 0.004, "table": 0.0025}
+    assert fit.params_to_json(fit.as_form(v4_floors, "v3"))["fixed"]["torque_limit"] == 1.2
     v4 = fit.Params(**V4_TRUE)
     assert fit.as_form(v4, "v3").speed_shortfall == pytest.approx(0.075) and fit.as_form(v4, "v3").form == "v3"
     assert fit.as_form(v4, "v2").speed_shortfall == 0.0 and fit.as_form(v4, "v2").axle_friction == pytest.approx(0.085)
@@ -655,8 +672,44 @@ def test_the_model_readmes_v4_figures_are_the_committed_records():
     long = load("v4_checks_green_6400.json")["floors"]["green"]["timesteps"]["0.001"]["percent_off"]["free"]
     rnd = max((k for k in long if "/seed" in k), key=lambda k: abs(long[k]))
     assert f"green's worst mean is {long[rnd]:+.2f} % ({rnd})" in section
+    par = fitted["params"]
+    assert f"kv is {par['servo_gain']:.4g} N m s/rad (v3 1.155), I0 {par['current_offset']:.3f} A" in section
+    assert (f"The table's shortfall is {par['speed_shortfall']['table']:.3f} rad/s "
+            f"({16 * par['speed_shortfall']['table']:.2f} rad/s at the shaft)") in section
     for r in load("v4_speed.json")["results"]:
         assert (f"| {r['env']} | {r['timestep'] * 1000:g} ms | {r['env_epochs_per_s']:.0f} | "
                 f"{r['real_time_factor']:.0f}x |") in section
+    v4_at_4 = [next(r for r in load(f)["results"] if r["env"] == "RobotinoBox-v4" and r["timestep"] == 0.004)
+               for f in ("v4_speed_2.json", "v4_speed_3.json")]
+    assert (f"gave v4 at 4 ms {v4_at_4[0]['real_time_factor']:.0f}x and {v4_at_4[1]['real_time_factor']:.0f}x real "
+            f"time, but {v4_at_4[0]['ratio_to_mj_step']:.3f} and {v4_at_4[1]['ratio_to_mj_step']:.3f} of bare "
+            f"`mj_step` ({v4_at_4[0]['ratio_to_rollout']:.3f} and {v4_at_4[1]['ratio_to_rollout']:.3f} of bare "
+            "`rollout`)") in section
     for floor, f in load("v4_soak.json")["floors"].items():
         assert f"| {floor} |" in section and f"{f['epochs']:,} of 100,000 | {f['refusals']} | {f['non_finite']} |" in section
+
+
+@pytest.mark.slow
+def test_v4_choices_reproduces_its_record_and_the_readme_quotes_it(tmp_path):
+    """``python -m benchmarks.identify.v4_choices --quick`` gives the committed record's figures for the
+    torque limits 1.2 and 1.3 N m again; at 1.2 N m (v3's drive) gray's held-out lag is floors.md's v3
+    figure; the model README and the torque limit's comment quote the record."""
+    from benchmarks.identify import v4_choices
+
+    got = v4_choices.main(["--quick", "--out", str(tmp_path / "c.json")])
+    committed = json.loads((ROOT / "assets" / "data" / "identify" / "v4_choices.json").read_text())
+    assert got["recorded_peak_current"] == committed["recorded_peak_current"]
+    for limit in ("1.2", "1.3"):
+        for k, v in got["torque_limit"][limit].items():
+            assert v == pytest.approx(committed["torque_limit"][limit][k], abs=1e-9), (limit, k)
+    floors = (ROOT / "assets" / "data" / "identify" / "floors.md").read_text()
+    v3_targets = floors.split("v3's targets on the held-out runs", 1)[1].split("v2's targets", 1)[0]
+    gray = next(ln for ln in v3_targets.splitlines() if ln.startswith("| gray |"))
+    assert f"| {1000 * got['torque_limit']['1.2']['gray_t50_lag_heldout_s']:+.0f} ms (**missed**) |" in gray
+    readme = " ".join((ROOT / "assets" / "robotino" / "README.md").read_text().split())
+    lags = lambda k: " / ".join(f"{1000 * committed['torque_limit'][t][k]:+.0f}" for t in ("1.2", "1.3", "1.36", "1.44"))  # noqa: E731
+    assert f"({lags('gray_t50_lag_train_s')} ms) as on its held-out runs ({lags('gray_t50_lag_heldout_s')} ms)" in readme
+    stalls = " / ".join(f"{-committed['torque_limit'][t]['brown_stall_4ms_percent']:.2f}" for t in ("1.2", "1.3", "1.36", "1.44"))
+    assert f"Brown's stall at 4 ms is {stalls} % off" in readme
+    peak = committed["recorded_peak_current"]["gray"]
+    assert f"{peak['least']:.2f}-{peak['largest']:.2f} A on gray (median {peak['median']:.2f}" in readme

@@ -23,7 +23,7 @@ def test_env_speed_rows_and_their_arithmetic(tmp_path):
         assert r["physics_steps_per_s_in_env"] == pytest.approx(r["env_epochs_per_s"] * r["physics_steps_per_epoch"])
 
 
-@pytest.mark.parametrize("argv", [["env", "--epochs", "0"], ["env", "--rounds", "-1"], ["env", "--drives", "v4"]])
+@pytest.mark.parametrize("argv", [["env", "--epochs", "0"], ["env", "--rounds", "-1"], ["env", "--drives", "v5"]])
 def test_env_speed_refuses_bad_options(argv):
     with pytest.raises(SystemExit):
         speed.main(argv)

@@ -249,7 +249,9 @@ def test_the_preset_tables_v4_column_is_v4s_preset():
     brown = DRIVES_V4["brown"]
     assert rows["servo gain kv"] == f"{g(brown.servo_gain)} N m s/rad"
     assert rows["torque limit"] == f"{g(brown.torque_limit)} N m"
-    assert rows["dead time, ramp"].startswith(f"{brown.dead_time * 1000:g} ms, 0") and brown.ramp_time == 0.0
+    assert rows["dead time, ramp"] == f"{brown.dead_time * 1000:g} ms, 0 (a step)" and brown.ramp_time == 0.0
+    assert rows["integrator"] == "as v2" and brown.integrator == "euler" and brown.setpoint_at == "start"
+    assert rows["torque constant k_t"] == f"{g(brown.torque_constant)} N m/A"
     assert rows["no-load current I0, c"] == f"{g(brown.current_offset)} A, {g(brown.current_per_speed)} A s/rad"
     for name, field, unit in (("wheel friction", "wheel_friction", "N m"), ("axle friction", "axle_friction", "N m"),
                               ("speed shortfall", "speed_shortfall", "rad/s at the wheel"),
@@ -258,5 +260,6 @@ def test_the_preset_tables_v4_column_is_v4s_preset():
         assert rows[name] == f"{g(getattr(brown, field))} {unit} ({others})", name
     ms = lambda s: f"{DRIVES_V4[s].timestep * 1000:g} ms"  # noqa: E731
     assert rows["timestep"] == f"{ms('brown')} (gray {ms('gray')}, green {ms('green')}; table {ms('table')})"
-    cf = {s: DRIVES_V4[s].contact_friction or 1.0 for s in DRIVES_V4}
+    cf = {s: DRIVES_V4[s].contact_friction or 1.0 for s in DRIVES_V4}  # 0: the XML's 1.0
+    assert cf["gray"] == cf["green"]
     assert rows["wheel-floor friction"] == f"{cf['brown']:.1f} (gray, green {cf['gray']:.1f}; table {cf['table']:.1f})"

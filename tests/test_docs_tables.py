@@ -119,3 +119,25 @@ def test_only_records_git_tracks_count(tmp_path):
     records = docs_tables.Records(tmp_path)
     assert records.glob("paper-*/claims.json") == [tmp_path / "paper-a/claims.json"]
     assert not records.has(tmp_path / "paper-b/claims.json")
+
+
+def test_a_merged_convergence_record_shows_each_part_with_its_own_epochs_and_command(tmp_path):
+    """A v2_checks record joined with --merge: each floor under the last part that ran it (whose figures
+    the merge kept), each part with its own epochs and command, and the merge command after them."""
+    row = lambda w: {"timesteps": {"0.004": {"worst_free": w, "worst_box": 1.0}}}  # noqa: E731
+    part = lambda surfaces, epochs, out: {"drive": "v4", "surfaces": surfaces, "timesteps": None,  # noqa: E731
+                                          "reference": 0.00025, "seeds": [0, 1, 2], "epochs": epochs, "box_epochs": 200,
+                                          "speed_timesteps": [], "out": out}
+    first, second = part(["brown", "gray"], 400, "results/a.json"), part(["gray"], 1600, "results/b.json")
+    rec = {"config": first, "configs": [first, second], "tolerance_percent": {"free": 3.0, "box": 5.0},
+           "floors": {"brown": row(1.5), "gray": row(2.5)}, "versions": {}}
+    (tmp_path / "identify").mkdir()
+    (tmp_path / "identify" / "v4_checks.json").write_text(json.dumps(rec))
+    text = "\n".join(docs_tables.identify_section(tmp_path / "identify", docs_tables.Records(tmp_path)))
+    brown, gray = text.index("brown: on a free floor"), text.index("gray: on a free floor")
+    assert text.count("| gray |") == 1 and brown < text.index("| brown |") < gray < text.index("| gray |")
+    assert "over 400 random actions" in text[brown:gray] and "over 1600 random actions" in text[gray:]
+    assert "--surfaces brown --speed-timesteps --out results/a.json" in text
+    assert "--surfaces gray --epochs 1600 --speed-timesteps --out results/b.json" in text
+    assert ("python -m benchmarks.identify.v2_checks --drive v4 --merge results/a.json results/b.json "
+            "--out assets/data/identify/v4_checks.json") in text

@@ -46,7 +46,7 @@ class CompareArgs:
     eval_steps: int = 240  # 2 simulated minutes per episode
     history: int = 3  # ContextStack: H + 1 = 4 frames
     bootstrap_reps: int = 10_000
-    env_id: str = "RobotinoBox-v2"  # the published comparison's; v3: the env's default; v1: the first published comparison's, v0: the first release's drive
+    env_id: str = "RobotinoBox-v2"  # the published comparison's; v4: the env's default; v1: the first published comparison's, v0: the first release's drive
     env_kwargs: str = "{}"  # JSON, passed to gymnasium.make
     fitted: bool = True  # SB3 runs of their own at each checkpoint budget (schedules fit the budget)
     progress: bool = True

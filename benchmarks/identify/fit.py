@@ -64,7 +64,8 @@ AXLE_MAX_V3 = 0.5  # N m: the v3 form's, per floor, where it takes over from the
 #: fit_steady's xtol per form. The v3 form's 11 variables on residuals that are not smooth below the
 #: Jacobian's step: at 1e-5 the trust region shrank until all four starts stopped on the synthetic
 #: recordings of tests/test_bench_identify.py (costs 2.4-140, planted 0); at 1e-8 two of them reach the
-#: planted constants. v2's fits were made at 1e-5.
+#: planted constants. The v4 form keeps 1e-8, at which two of its four starts reach its planted
+#: constants too. v2's fits were made at 1e-5.
 XTOL = {"v2": 1e-5, "v3": 1e-8, "v4": 1e-8}
 SHORTFALL_MAX = 0.5  # rad/s at the wheel: the speed shortfall's upper bound (a fifth of 0.1 m/s's set-point)
 #: I0 (A) and c (A s/rad at the wheel) bounds of the linear least squares (no_load_terms)
@@ -155,7 +156,7 @@ def as_form(p: Params, form: str) -> Params:
     v3: the shortfall; -> v2: the axle friction, and the shortfall is dropped)."""
     if form not in FORMS:
         raise ValueError(f"form must be one of {list(FORMS)}, got {form!r}")
-    if form == p.form:
+    if form == p.form and (form != "v4" or isinstance(p.axle_friction, dict)):
         return p
     mean = lambda d: float(np.mean(list(d.values()))) if d else 0.0  # noqa: E731
     axle = p.axle_friction if isinstance(p.axle_friction, dict) else {s: float(p.axle_friction) for s in p.friction}
@@ -458,7 +459,8 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--starts must be 1 to {MAX_STARTS}")
     p, info = fit(train, start, max_nfev=args.max_nfev, starts=args.starts)
     costs_of = {}
-    for other in args.cost_of:  # the same residuals, I0 and c by their least squares: comparable with info's costs
+    for other in args.cost_of:  # the same residuals, I0 and c by their least squares, each fit in its own form (its
+        # torque limit and timesteps): comparable with info's costs where the forms share those (v2, v3)
         parts = _steady_parts(params_from_json(json.loads(other.read_text())["params"]), train, 2.5)
         costs_of[str(other)] = float(0.5 * np.sum(_residuals(parts, *no_load_terms(parts)) ** 2))
     # the held-out surface: only its friction, from its training directions and speeds

@@ -113,7 +113,7 @@ def parse_weighting(argv: list[str]):
                    help=f"the study's env (default {d.env_id}; published: RobotinoBox-v1's every factor, "
                         "RobotinoBox-v2's floor factor); another env's or floor's runs go to <out>-<ID>[-<floor>] "
                         "unless --out is given; --replot takes the folder's")
-    p.add_argument("--surface", metavar="FLOOR", help="RobotinoBox-v2's floor for every cell (gray, green, brown, "
+    p.add_argument("--surface", metavar="FLOOR", help="the floor of RobotinoBox-v2, -v3 or -v4 for every cell (gray, green, brown, "
                                                       "table; default brown)")
     p.add_argument("--jobs", type=int, default=1, help="runs at a time, one core each (default 1)")
     p.add_argument("--backend", choices=sweep.BACKENDS, default="process", help="process (default) or ray")
@@ -145,7 +145,7 @@ def parse_weighting(argv: list[str]):
         from robotino_env.drive import V2_SURFACES
 
         if args.env_id not in W.floor_envs() or args.surface not in V2_SURFACES:
-            p.error(f"--surface is RobotinoBox-v2's and -v3's floor, one of {', '.join(V2_SURFACES)}; got --env {args.env_id} "
+            p.error(f"--surface is a floor of RobotinoBox-v2, -v3 or -v4, one of {', '.join(V2_SURFACES)}; got --env {args.env_id} "
                     f"--surface {args.surface}")
     if args.first_seed < 0:
         p.error("--first-seed must be at least 0")

@@ -24,9 +24,9 @@ The factors (:data:`FACTORS`):
 - ``arena``: the default 1.5 x 0.9 m box and one of twice its area (each side x sqrt 2; the area the
   robot's centre can reach grows 2.6 times; from the middle no wall is then within IR range: the long walls
   are 0.46 m from the sensors, beyond the 0.41 m range, where in the default box they are 0.28 m away).
-- ``drive``: the study's version against the one before (v1 against v0; v2 against v1; v3 against v2,
-  on the same floor).
-- ``floor`` (RobotinoBox-v2 and -v3): the default cell on each of the recorded floors (gray and green
+- ``drive``: the study's version against the one before (v1 against v0; v2 against v1; v3 against v2
+  and v4 against v3, on the same floor).
+- ``floor`` (RobotinoBox-v2 to -v4): the default cell on each of the recorded floors (gray and green
   carpet, brown, table top; :data:`robotino_env.drive.V2_SURFACES`), where the motor currents differ
   most: on the carpets a freely driving motor draws 1.0-1.1 A, on the table 0.3 A.
 
@@ -270,7 +270,7 @@ class WeightingArgs:
     out: Path = Path("results/weighting")
     quick: bool = False
     env_id: str = DEFAULT_ENV
-    surface: str | None = None  # RobotinoBox-v2's or -v3's floor (None: its default, brown)
+    surface: str | None = None  # the floor of RobotinoBox-v2, -v3 or -v4 (None: its default, brown)
 
     def __post_init__(self) -> None:
         own = self.study[1]
@@ -436,7 +436,7 @@ def report(result: dict[str, Any]) -> str:
 
 
 def floor_table(result: dict[str, Any]) -> str:
-    """The floor factor (RobotinoBox-v2, -v3) as a Markdown table: per floor the mean motor current and collision
+    """The floor factor (RobotinoBox-v2 to -v4) as a Markdown table: per floor the mean motor current and collision
     rate over the whole run of each metric (the load the floor puts on the currents), the paired effects
     on the collision area over the first 20 minutes and the whole run and on the current, the paired win
     rate over the whole run, and the seeds that reached the time-to-level measure."""

@@ -166,8 +166,8 @@ class RobotinoBoxEnv(gym.Env, EzPickle):
     - v4 (the default): v3's drive form, refit on the same recordings with a speed shortfall per floor
       (on the table the motors fall further short of their set-points than their current says) and the
       torque limit raised from 1.2 to 1.3 N m (the recorded starts draw more than 1.2 N m gives, and at
-      1.2 the starts on gray lagged the recorded ones), each floor fit at its own timestep. Timesteps:
-      v3's, green 1 ms (its spinning stall converges there). Figures: ``assets/robotino/README.md``,
+      1.2 N m gray's starts lag the recorded ones by 33 ms), each floor fit at its own timestep. Timesteps:
+      v3's, green 1 ms (the timestep its constants were fit at). Figures: ``assets/robotino/README.md``,
       "The v4 drive".
     - v3: v2's drive form and its sourced and chosen constants, refit on the same
       recordings with two more constants: each floor's own axle friction, what a turning wheel loses

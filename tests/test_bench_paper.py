@@ -236,14 +236,14 @@ def test_claims_side_by_side_put_each_folders_rows_in_its_own_column(tmp_path):
 
 
 def test_the_paper_page_claims_table_is_the_committed_records():
-    """docs/paper.md ("Reproducing the paper"): the v1 / v2 / v3 claims table is headline_table of the committed
-    assets/data/paper-v1, paper-v2 and paper-v3, and its cells are those records' numbers."""
+    """docs/paper.md ("Reproducing the paper"): the v1 / v2 / v3 / v4 claims table is headline_table of the
+    committed assets/data/paper-v1 to paper-v4, and its cells are those records' numbers."""
     from benchmarks.paper.cli import headline_table
 
     root = Path(__file__).resolve().parents[1]
     page = (root / "docs" / "paper.md").read_text()
     block = page.split("<!-- paper-claims -->\n", 1)[1].split("<!-- /paper-claims -->", 1)[0]
-    folders = [root / "assets" / "data" / f"paper-{v}" for v in ("v1", "v2", "v3")]
+    folders = [root / "assets" / "data" / f"paper-{v}" for v in ("v1", "v2", "v3", "v4")]
     assert block == headline_table(folders)
     v2 = json.loads((folders[1] / "claims.json").read_text())["claims"]["i"]["values"]["correlation"]["last"]
     row = next(line for line in block.splitlines() if line.startswith("| (i) collision rate, correlation, last"))

@@ -242,9 +242,7 @@ def identify_section(folder: Path, records: Records) -> list[str]:
         # a merged record (v2_checks --merge) keeps each part's config: each part is shown with its own, a floor
         # with the last part that ran it (the merge keeps that part's figures)
         configs = c.get("configs") or [c["config"]]
-        owner = {s: i for i, cfg in enumerate(configs) for s in cfg["surfaces"] if s in c["floors"]}
-        if not c.get("configs"):
-            owner = {s: 0 for s in c["floors"]}
+        owner = {s: i for i, cfg in enumerate(configs) for s in cfg["surfaces"]}
         parts = [(cfg, [s for s in c["floors"] if owner.get(s) == i]) for i, cfg in enumerate(configs)]
         parts = [(cfg, surfaces) for cfg, surfaces in parts if surfaces]
         lines += [f"### Convergence of each floor's preset, RobotinoBox-{drive} (`{checks.name}`)", "",

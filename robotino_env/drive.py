@@ -331,16 +331,14 @@ V4_TIMESTEP = {"gray": 0.00125, "green": 0.001, "brown": 0.004, "table": 0.0025}
 
 #: RobotinoBox-v3: v2's drive form and sourced and chosen constants, refit with an axle friction per floor
 #: and a speed shortfall (V3_FIT), so that a slow motor draws and falls short as the recorded ones do.
-DRIVES_V3 = {
-    surface: replace(
-        DRIVES_V2[surface], name=f"v3 ({surface})", servo_gain=V3_FIT["servo_gain"],
-        current_offset=V3_FIT["current_offset"], current_per_speed=V3_FIT["current_per_speed"],
-        dead_time=V3_FIT["dead_time"], ramp_time=V3_FIT["ramp_time"], speed_shortfall=V3_FIT["speed_shortfall"],
-        wheel_friction=V3_FIT["wheel_friction"][surface], axle_friction=V3_FIT["axle_friction"][surface],
-        rolling_radius=V3_FIT["rolling_radius"][surface], timestep=V3_TIMESTEP[surface],
-    )
-    for surface in V2_SURFACES
-}
+def _refit(base: Drive, version: str, fit: dict[str, Any], surface: str, **chosen: Any) -> Drive:
+    """``base`` with a fit's constants on ``surface`` (a constant given per floor as a dict takes that
+    floor's) and the ``chosen`` ones, named "<version> (<surface>)"."""
+    fitted = {k: (v[surface] if isinstance(v, dict) else v) for k, v in fit.items()}
+    return replace(base, name=f"{version} ({surface})", **fitted, **chosen)
+
+
+DRIVES_V3 = {s: _refit(DRIVES_V2[s], "v3", V3_FIT, s, timestep=V3_TIMESTEP[s]) for s in V2_SURFACES}
 DRIVE_V3 = DRIVES_V3[V2_DEFAULT_SURFACE]
 
 #: RobotinoBox-v4's fitted constants (benchmarks.identify.fit --form v4, assets/data/identify/fit-v4.json):
@@ -375,17 +373,8 @@ V4_CONTACT_FRICTION = {"gray": 0.0, "green": 0.0, "brown": 1.4, "table": 1.4}
 
 #: RobotinoBox-v4: v3's drive form and sourced and chosen constants, refit with a speed shortfall per floor
 #: (V4_FIT) at a torque limit of 1.3 N m (V4_TORQUE_LIMIT), with V4_CONTACT_FRICTION.
-DRIVES_V4 = {
-    surface: replace(
-        DRIVES_V3[surface], name=f"v4 ({surface})", servo_gain=V4_FIT["servo_gain"], torque_limit=V4_TORQUE_LIMIT,
-        current_offset=V4_FIT["current_offset"], current_per_speed=V4_FIT["current_per_speed"],
-        dead_time=V4_FIT["dead_time"], ramp_time=V4_FIT["ramp_time"],
-        speed_shortfall=V4_FIT["speed_shortfall"][surface], wheel_friction=V4_FIT["wheel_friction"][surface],
-        axle_friction=V4_FIT["axle_friction"][surface], rolling_radius=V4_FIT["rolling_radius"][surface],
-        timestep=V4_TIMESTEP[surface], contact_friction=V4_CONTACT_FRICTION[surface],
-    )
-    for surface in V2_SURFACES
-}
+DRIVES_V4 = {s: _refit(DRIVES_V3[s], "v4", V4_FIT, s, torque_limit=V4_TORQUE_LIMIT, timestep=V4_TIMESTEP[s],
+                       contact_friction=V4_CONTACT_FRICTION[s]) for s in V2_SURFACES}
 DRIVE_V4 = DRIVES_V4[V2_DEFAULT_SURFACE]
 
 DRIVES = {"v0": DRIVE_V0, "v1": DRIVE_V1, "v2": DRIVE_V2, "v3": DRIVE_V3, "v4": DRIVE_V4}

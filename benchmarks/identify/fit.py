@@ -120,15 +120,12 @@ class Params:
     def shortfall(self, surface: str) -> float:
         """The speed shortfall on ``surface`` (rad/s at the wheel): its own in the v4 form (0 if it has
         none), else the shared one."""
-        if isinstance(self.speed_shortfall, dict):
-            return float(self.speed_shortfall.get(surface, 0.0))
-        return float(self.speed_shortfall)
+        return _on(self.speed_shortfall, surface)
 
     def axle(self, surface: str) -> float:
-        """The axle friction on ``surface`` (N m): its own in the v3 form (0 if it has none), else the shared one."""
-        if isinstance(self.axle_friction, dict):
-            return float(self.axle_friction.get(surface, 0.0))
-        return float(self.axle_friction)
+        """The axle friction on ``surface`` (N m): its own in the v3 and v4 forms (0 if it has none), else the
+        shared one."""
+        return _on(self.axle_friction, surface)
 
     def timestep(self, surface: str) -> float:
         """The physics timestep ``surface`` is fit at (s): the v4 presets' in the v4 form, else ``SURFACE_TIMESTEP``'s."""
@@ -147,6 +144,11 @@ class Params:
             rolling_radius=self.rolling_radius.get(surface, 0.0), compiled_inertia=True,
             contact_timeconst=CONTACT_TIMECONST, speed_shortfall=self.shortfall(surface),
         )
+
+
+def _on(value: "float | dict", surface: str) -> float:
+    """A constant shared by every surface (a number) or given per surface (a dict; 0 where absent), on ``surface``."""
+    return float(value.get(surface, 0.0)) if isinstance(value, dict) else float(value)
 
 
 def as_form(p: Params, form: str) -> Params:

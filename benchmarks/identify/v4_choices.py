@@ -30,7 +30,7 @@ import numpy as np
 
 from benchmarks import drive as bd
 from benchmarks.common import library_versions
-from benchmarks.identify import compare, data, replay
+from benchmarks.identify import compare, data
 from robotino_env.drive import DRIVES_V3, DRIVES_V4
 
 REFERENCE = 0.00025  # s
@@ -43,33 +43,28 @@ def stall_off(drive, timestep: float, reference: float = REFERENCE) -> float:
     return float(100.0 * (bd.stall_currents(drive, timestep)[[0, 2]].mean() / ref - 1.0))
 
 
+def _rows(drive, surface: str, split: str) -> list[dict]:
+    """``run_metrics`` of ``surface``'s runs of ``split`` ("train", or "heldout": every held-out split)
+    replayed under ``drive`` (``benchmarks.identify``'s replay)."""
+    from benchmarks.identify.__main__ import replay_all
+
+    recs = [r for r in data.load_surface(surface) if (data.split_of(r) == "train") == (split == "train")]
+    return replay_all(lambda _surface: drive, recs)[0]
+
+
 def t50_lag(drive, surface: str, split: str) -> float:
     """Median simulated minus median recorded time to half the set-point (s), on ``surface``'s runs of
-    ``split`` ("train", or "heldout": every held-out split)."""
-    env = replay.make_env(drive)
-    rec_t, sim_t = [], []
-    for rec in data.load_surface(surface):
-        s = data.split_of(rec)
-        if (s == "train") != (split == "train"):
-            continue
-        tr = replay.replay(rec, env=env)
-        rec_t.append(compare.response_time(rec.t, rec.velocity, rec.setpoint, 0.5))
-        sim_t.append(compare.response_time(tr.t, tr.velocity, rec.setpoint, 0.5))
-    return float(np.nanmedian(sim_t) - np.nanmedian(rec_t))
+    ``split``."""
+    rows = _rows(drive, surface, split)
+    return float(np.nanmedian([r["sim_t50"] for r in rows]) - np.nanmedian([r["rec_t50"] for r in rows]))
 
 
 def tracking(drive, surface: str) -> dict[str, float]:
     """Mean tracking of the driven motors on ``surface``'s training runs, recorded and simulated."""
-    env = replay.make_env(drive)
-    rec, sim = [], []
-    for r in data.load_surface(surface):
-        if data.split_of(r) != "train":
-            continue
-        tr = replay.replay(r, env=env)
-        on = compare.driven(r.setpoint[0])
-        rec.append(compare.tracking(r.t, r.velocity, r.setpoint)[on])
-        sim.append(compare.tracking(tr.t, tr.velocity, r.setpoint)[on])
-    return {"recorded": float(np.mean(np.concatenate(rec))), "sim": float(np.mean(np.concatenate(sim)))}
+    from benchmarks.identify.__main__ import surface_errors
+
+    e = surface_errors(_rows(drive, surface, "train"))
+    return {"recorded": e["rec_tracking"], "sim": e["sim_tracking"]}
 
 
 def peak_currents(surface: str) -> dict[str, float]:
